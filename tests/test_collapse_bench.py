@@ -60,3 +60,12 @@ def test_gate_reads_finished_runs_and_names_each_mesh(tmp_path, factor_8, passes
     assert [r["a"] for r in rows] == [0.5, 1.0, 2.0, 5.0, 8.0] and passed is passes
     assert any("| 5 | 1.5 (4.5 d above the band) |" in line for line in lines)  # column 3 h = 4.5 d
     assert not (tmp_path / "out" / "runs").exists()  # nothing was run again
+
+
+def test_the_stored_reference_matches_the_full_bench_case():
+    """A case key added since the stored fine reference was computed must be left out of its
+    fingerprint at its neutral value (bench.collapse._LATER_KEYS), or the full bench solves it
+    again (19 min)."""
+    from fem_granular.bench.collapse import DATA, FULL_REFERENCE, _case, _fingerprint
+
+    assert (DATA / f"collapse_reference_{_fingerprint(_case(False, FULL_REFERENCE))}.json").exists()

@@ -101,6 +101,18 @@ def test_time_step_too_large_stops_with_a_diagnosis(cli, tmp_path):
     assert not out.exists()
 
 
+def test_grains_in_the_coarse_far_light_phase_stop_the_run(cli, tmp_path):
+    """A mesh whose far light phase (mesh.far_factor) starts just above a thin band: the spreading
+    grains reach its cells (0.2 % of the volume by t = 2.5), beyond diagnostics.far_bound = 1e-3."""
+    out = tmp_path / "out"
+    far = ["--set", "band=0.1", "--set", "coarse_factor=1", "--set", "far_factor=8", "--set", "far_distance=0.2"]
+    result = cli(["run", A1, *COARSE, *far, "--set", "t_end=2.5", "--set", "far_bound=1e-3", "-o", out])
+    assert result.returncode == 3, result.stderr
+    failed = (tmp_path / "out.partial" / "FAILED.txt").read_text()
+    assert "coarse far light phase" in failed and "diagnostics.far_bound" in failed
+    assert not out.exists()
+
+
 def test_depth_averaged_case_runs_in_seconds(cli, tmp_path):
     out = tmp_path / "da"
     result = cli(["run", A1, "--set", "model=depth_averaged", "-o", out])

@@ -11,6 +11,11 @@ physics:
 output:
   xdmf: false
 mesh:
-  h_over_d: 1.0       # h = d along the bed (the 1 % mesh), the column above the band at 3 d: the runout within 0.2 %
-  column_factor: 3.0  # of h = d everywhere at a = 2, 5, 8 (the height at a = 8 is 5 % low; docs/collapse_study.md);
-                      # a = 8 takes 15-19 min
+  h_over_d: 1.0       # h = d, the 1 % mesh, in the band along the bed, where the deposit forms
+  column_factor: 3.0  # the column above the band at 3 d (it falls nearly as a block)
+  far_factor: 8.0     # the light phase beyond the grains' reach grows to 8 d
+  width_factor: 1.25  # box width 1 + 1.25 x Lube's runout + 0.3 (the runouts are 0.67-0.96 of Lube's)
+                      # against h = d everywhere: runout within 0.2 %, 48 % (a = 5) to 57 % (a = 8) fewer dofs;
+                      # docs/collapse_study.md, "The light phase far from the grains" (session 10)
+time:
+  cfl: 1.0            # the cap binds only while a tall column falls: runout -0.07 % (a = 5), -0.14 % (a = 8)

@@ -98,7 +98,7 @@ def _row(a, summary, depth_runout):
             "t_stop": summary["t_stop"], "t_stop_lube": ref["t_stop_lube"], "mass_drift": summary["mass_drift"],
             "runout_half_d": summary.get("runout_half_d"), "runout_two_d": summary.get("runout_two_d"),
             "runout_depth_averaged": depth_runout, "h_over_d": summary.get("h_over_d"),
-            "column_factor": summary.get("column_factor", 1.0),
+            "column_factor": summary.get("column_factor", 1.0), "far_factor": summary.get("far_factor", 0.0),
             "steps": summary["steps"], "dofs": summary["dofs"],
             "wall_s": summary["wall_s"], "ranks": summary.get("provenance", {}).get("mpi_ranks", 1)}
 
@@ -139,6 +139,8 @@ def gate_part(out, log, source=None):
     for r in rows:
         column = r["column_factor"] * (r["h_over_d"] or 0.0)  # the column's cell size, in d
         mesh = fmt(r["h_over_d"], "g") + (f" ({column:g} d above the band)" if r["column_factor"] != 1.0 else "")
+        if r["far_factor"] > 0:  # in d, like the column's
+            mesh += f", far light phase {r['far_factor'] * (r['h_over_d'] or 0.0):g} d"
         table.append(f"| {r['a']:g} | {mesh} | {r['runout']:.3f} | {r['runout_lube']:.2f} | "
                      f"{r['ratio']:.2f} | "
                      f"{fmt(r['runout_half_d'])} | {fmt(r['runout_two_d'])} | {r['runout_depth_averaged']:.3f} | "
@@ -197,7 +199,8 @@ def _case(quick, overrides):
 
 # keys added after a stored reference was computed, at the value that reproduces it: left out of the
 # fingerprint there, so the reference stays valid
-_LATER_KEYS = {("mesh", "column_factor"): 1.0}
+_LATER_KEYS = {("mesh", "column_factor"): 1.0, ("mesh", "far_factor"): 0.0, ("mesh", "far_distance"): 1.0,
+               ("mesh", "width_factor"): 1.6, ("mesh", "quadrature_degree"): 6, ("diagnostics", "far_bound"): 0.01}
 
 
 def _fingerprint(case):

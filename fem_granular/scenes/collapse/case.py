@@ -112,10 +112,18 @@ class Mesh(Strict):
     coarse_factor: float = key(3.0, "cell size in the light phase over the fine size", "1", ge=1, le=8)
     column_factor: float = key(1.0, "cell size in the column above the bed band over the fine size (a tall "
                                "column falls nearly as a block there; 1: fine everywhere in it)", "1", ge=1, le=8)
-    width: float = key(0.0, "box width; 0 = 1 + 1.6 x (Lube's runout) + 0.3", "r0", "R", ge=0)
+    far_factor: float = key(0.0, "cell size in the light phase far from the grains' reach (the column and the band), "
+                            "over the fine size; it grows to it from the coarse size over far_distance "
+                            "(0: the coarse size everywhere)", "1", ge=0, le=32)
+    far_distance: float = key(1.0, "distance from the grains' reach over which the light phase coarsens to "
+                              "far_factor", "r0", gt=0)
+    width: float = key(0.0, "box width; 0 = 1 + width_factor x (Lube's runout) + 0.3", "r0", "R", ge=0)
+    width_factor: float = key(1.6, "box width over Lube's runout when width is 0 (1.6: the gate's upper bound)",
+                              "1", gt=0, le=4)
     height: float = key(0.0, "box height; 0 = 1.1 a + 0.3", "r0", "Z", ge=0)
     band: float = key(0.0, "height of the fine band along the bed; 0 = min(a, 1) + 0.1", "r0", ge=0)
     degree: Literal[2] = key(2, "velocity degree (Taylor-Hood P2/P1)")
+    quadrature_degree: int = key(6, "quadrature degree of the (u, p) forms and diagnostics", "1", ge=2, le=10)
 
 
 class Time(Strict):
@@ -146,6 +154,9 @@ class Diagnostics(Strict):
     front_thickness: float = key(1.0, "the front is where the grain thickness int H(psi - 1/2) dz falls below "
                                  "this many grain diameters", "d", gt=0, le=10)
     mass_bound: float = key(0.005, "the run fails when |M_g(t)/M_g(0) - 1| exceeds this", "1", gt=0, le=0.5)
+    far_bound: float = key(0.01, "mesh.far_factor: the run fails when this fraction of the granular volume is in "
+                           "cells coarser than the light phase's coarse size (grains beyond the reach the mesh "
+                           "assumed)", "1", gt=0, le=0.5)
     clamp_bound: float = key(0.02, "markers: the run fails when this fraction of the granular volume sits above "
                              "psi = 1 (clustered markers, clamped out of the momentum equation)", "1", gt=0, le=0.5)
     fields_every: float = key(0.25, "time between XDMF frames (0: first and last only)", "sqrt(r0/g)", ge=0)
@@ -197,7 +208,7 @@ class Case(Strict):
     def box(self):
         """(width, height, band) of the domain in r0."""
         a = self.physics.aspect_ratio
-        width = self.mesh.width or 1.0 + 1.6 * lube_runout(a, self.physics.geometry) + 0.3
+        width = self.mesh.width or 1.0 + self.mesh.width_factor * lube_runout(a, self.physics.geometry) + 0.3
         height = self.mesh.height or 1.1 * a + 0.3
         band = self.mesh.band or min(a, 1.0) + 0.1
         return width, height, min(band, height)

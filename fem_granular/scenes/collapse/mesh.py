@@ -11,9 +11,14 @@ from fem_granular.compat import gmsh_model_to_mesh
 AXIS, BASE, WALL, TOP = 1, 2, 3, 4
 
 
-def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column=None):
+def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None,
+                     far_distance=1.0):
     """Add the box and its size fields to the current gmsh model (no meshing): h_fine in the band
-    z < band along the bed, h_column (default h_fine) in the column above it, h_coarse elsewhere."""
+    z < band along the bed, h_column (default h_fine) in the column above it, h_coarse elsewhere.
+
+    With h_far > h_coarse the light phase beyond the grains' reach (the column and the band, each
+    with its transition layer) coarsens further, linearly to h_far over ``far_distance``.
+    """
     occ = gmsh.model.occ
     occ.addRectangle(0.0, 0.0, 0.0, width, height)
     occ.synchronize()
@@ -33,16 +38,28 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
         gmsh.model.addPhysicalGroup(1, curves, tag)
     gmsh.model.addPhysicalGroup(2, [surface], 1)
 
+    h_far = max(h_far or h_coarse, h_coarse)
+    transition = 3 * h_coarse
     fields = []
-    column = (min(1.0 + 0.15, width), min(column_height + 0.15, height), h_column or h_fine)
-    for x_max, y_max, size in (column, (width, band, h_fine)):
+
+    def box(x_max, y_max, inside, outside, thickness):
         f = gmsh.model.mesh.field.add("Box")
-        gmsh.model.mesh.field.setNumber(f, "VIn", size)
-        gmsh.model.mesh.field.setNumber(f, "VOut", h_coarse)
+        gmsh.model.mesh.field.setNumber(f, "VIn", inside)
+        gmsh.model.mesh.field.setNumber(f, "VOut", outside)
         for name, value in (("XMin", -1.0), ("XMax", x_max), ("YMin", -1.0), ("YMax", y_max)):
             gmsh.model.mesh.field.setNumber(f, name, value)
-        gmsh.model.mesh.field.setNumber(f, "Thickness", 3 * h_coarse)
+        gmsh.model.mesh.field.setNumber(f, "Thickness", thickness)
         fields.append(f)
+
+    regions = ((min(1.0 + 0.15, width), min(column_height + 0.15, height), h_column or h_fine),
+               (width, band, h_fine))
+    for x_max, y_max, size in regions:
+        if h_far == h_coarse:
+            box(x_max, y_max, size, h_coarse, transition)
+            continue
+        if size < h_coarse:  # the same grading up to h_coarse, continued at its slope up to h_far
+            box(x_max, y_max, size, h_far, transition * (h_far - size) / (h_coarse - size))
+        box(x_max + transition, y_max + transition, h_coarse, h_far, far_distance)
     smallest = gmsh.model.mesh.field.add("Min")
     gmsh.model.mesh.field.setNumbers(smallest, "FieldsList", fields)
     gmsh.model.mesh.field.setAsBackgroundMesh(smallest)
@@ -51,7 +68,8 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
     gmsh.option.setNumber("Mesh.Algorithm", 6)  # Frontal-Delaunay: near-equilateral triangles
 
 
-def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column=None, comm=MPI.COMM_WORLD):
+def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None, far_distance=1.0,
+                  comm=MPI.COMM_WORLD):
     """(mesh, facet_tags) of the collapse box."""
     import gmsh
 
@@ -61,7 +79,7 @@ def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add("collapse")
     if comm.rank == 0:
-        build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column)
+        build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance)
         gmsh.model.mesh.generate(2)
     msh, _, facets = gmsh_model_to_mesh(gmsh.model, comm, 0, gdim=2)
     gmsh.model.remove()

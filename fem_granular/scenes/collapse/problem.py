@@ -23,8 +23,9 @@ from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertia
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
 
-# Collapse defaults under the case's own options: a transient residual reaches 1e-12 only by luck.
-SOLVER_DEFAULTS = {"snes_rtol": 1e-8, "snes_atol": 1e-10, "snes_stol": 1e-12, "snes_max_it": 25}
+# Collapse defaults under the case's own options: a transient residual reaches 1e-12 only by luck, and
+# rtol 1e-6 moves the a = 8 runout by 1e-6 and its height by 1e-4 of 1e-8's, with 15 % fewer Newton iterations.
+SOLVER_DEFAULTS = {"snes_rtol": 1e-6, "snes_atol": 1e-10, "snes_stol": 1e-12, "snes_max_it": 25}
 
 
 def mesh_sizes(case):
@@ -32,9 +33,10 @@ def mesh_sizes(case):
     width, height, band = case.box()
     h = case.mesh.h_over_d * case.physics.d_star
     h_coarse = h * case.mesh.coarse_factor
+    far = max(h * case.mesh.far_factor, h_coarse)
     return {"width": width, "height": height, "h_fine": h, "h_coarse": h_coarse,
             "h_column": min(h * case.mesh.column_factor, h_coarse), "column_height": case.physics.aspect_ratio,
-            "band": band}
+            "band": band, "h_far": far, "far_distance": case.mesh.far_distance}
 
 
 def rheology_values(case):
@@ -68,7 +70,13 @@ class CollapseProblem:
         tdim = msh.topology.dim
         cells = np.arange(msh.topology.index_map(tdim).size_local, dtype=np.int32)
         self.h_min = comm.allreduce(float(msh.h(tdim, cells).min()) if cells.size else np.inf, op=MPI.MIN)
-        self.h_fine = mesh_sizes(case)["h_fine"]
+        sizes = mesh_sizes(case)
+        self.h_fine = sizes["h_fine"]
+        # cells of the far light phase (mesh.far_factor): coarser than its coarse size, with a margin
+        self.far_cells = fem.Function(fem.functionspace(msh, ("DG", 0)), name="far_cells")
+        if sizes["h_far"] > sizes["h_coarse"]:
+            self.far_cells.x.array[: cells.size] = msh.h(tdim, cells) > 1.5 * sizes["h_coarse"]
+            self.far_cells.x.scatter_forward()
 
         cell = msh.basix_cell()
         P2 = basix.ufl.element("Lagrange", cell, 2, shape=(2,))
@@ -88,7 +96,8 @@ class CollapseProblem:
         (u_now, _), (u_n, _), (u_nm1, _) = self.history.split()
         v, q = ufl.TestFunctions(self.W)
         self.u, self.pressure = u, pr
-        dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": 6})
+        quadrature = {"quadrature_degree": case.mesh.quadrature_degree}
+        dx = ufl.Measure("dx", domain=msh, metadata=quadrature)
         self.dx = dx
         self.eta_g = forms.granular_viscosity(u, pr, self.geom, self.p)
         rho = forms.mixture(self.psi, 1.0, self.p.rho_air)
@@ -96,7 +105,7 @@ class CollapseProblem:
         gravity = ufl.as_vector((0.0, -1.0))
         F = forms.momentum_residual(u, pr, v, q, self.geom, dx, rho, eta,
                                     ddt_u=self.history.ddt(u_now, u_n, u_nm1), body_force=gravity)
-        ds = ufl.Measure("ds", domain=msh, subdomain_data=facets, metadata={"quadrature_degree": 6})
+        ds = ufl.Measure("ds", domain=msh, subdomain_data=facets, metadata=quadrature)
         if case.base.condition == "coulomb":
             F += forms.coulomb_bed(u, pr, v, self.psi, self.geom, ds(BASE), self.p.mu_w, self.p.epsilon,
                                    self.p.p_min)
@@ -193,6 +202,7 @@ class Diagnostics:
             "dissipation": 2.0 * forms.mixture(psi, eta_mu, pb.p.eta_air) * geom.strain_product(u, u) * w * dx,
             "ill_posed": core * ufl.conditional(ufl.lt(I, pb.p.I_1N), 1.0, 0.0) * w * dx,
             "capped": core * ufl.conditional(ufl.gt(eta_mu, 0.5 * pb.p.eta_max), 1.0, 0.0) * w * dx,
+            "far": s * pb.far_cells * w * dx,
         }
         self.scalar_forms = {k: fem.form(f) for k, f in forms_.items()}
         self.speed_limit = fem.Constant(pb.mesh, 0.0)
@@ -244,7 +254,7 @@ class Diagnostics:
         comm = pb.mesh.comm
         d_star = pb.case.physics.d_star
         values = {k: self._scalar(k) for k in ("volume", "clamped_volume", "core_volume", "Ek_r", "Ek_z", "Ek_core", "Ep",
-                                               "dissipation", "ill_posed", "capped")}
+                                               "dissipation", "ill_posed", "capped", "far")}
         self.dissipated += dt * values["dissipation"]
         self.core_speed.interpolate(self.core_speed_expr)
         local = self.core_speed.x.array[: self.owned]
@@ -284,6 +294,7 @@ class Diagnostics:
             "static_fraction": static / core_volume,
             "ill_posed_fraction": values["ill_posed"] / core_volume,
             "capped_fraction": values["capped"] / core_volume,
+            "far_fraction": values["far"] / values["volume"],
         }
 
 

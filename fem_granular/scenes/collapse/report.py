@@ -86,6 +86,8 @@ class Report:
             "newton_iterations": runner.stepper.newton_iterations, "dofs": pb.dofs,
             "interface": case.interface.method, "psi_dofs": pb.Q.dofmap.index_map.size_global, "h": pb.h_fine,
             "h_over_d": case.mesh.h_over_d, "column_factor": case.mesh.column_factor,
+            "far_factor": case.mesh.far_factor, "box_width": case.box()[0],
+            "far_fraction_max": max(row.get("far_fraction", 0.0) for row in runner.rows),
             "d_over_r0": case.physics.d_star, "setup_s": runner.setup_s, "solve_s": runner.solve_s,
             "runout_half_d": last["front_half_d"] - 1.0, "runout_two_d": last["front_two_d"] - 1.0,
             "runout_psi": last["front_psi"] - 1.0, "runout_core": last["front_core"] - 1.0, "fog_fraction": last["fog_fraction"],

@@ -78,6 +78,11 @@ class CollapseRun:
             raise AdmissibilityError(f"level set out of bounds at t = {t:.4g}: psi in [{low:.3g}, {high:.3g}] "
                                      "(allowed [-0.2, 1.2]); the time step is too large for the advection "
                                      "(lower time.dt_max or time.cfl)")
+        if row["far_fraction"] > diag.far_bound:
+            raise AdmissibilityError(
+                f"{100 * row['far_fraction']:.2g} % of the granular volume reached the coarse far light phase at "
+                f"t = {t:.4g} (bound diagnostics.far_bound = {diag.far_bound:g}): the grains go beyond the reach "
+                "mesh.far_factor assumed (lower it, or raise mesh.far_distance)")
         if markers is not None and markers.lost:
             raise AdmissibilityError(f"{markers.lost} markers left the mesh at t = {t:.4g}")
         if markers is not None and row["clamp_deficit"] > diag.clamp_bound:
