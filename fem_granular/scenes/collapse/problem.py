@@ -73,9 +73,10 @@ class CollapseProblem:
         sizes = mesh_sizes(case)
         self.h_fine = sizes["h_fine"]
         # cells of the far light phase (mesh.far_factor): coarser than its coarse size, with a margin
-        self.far_cells = fem.Function(fem.functionspace(msh, ("DG", 0)), name="far_cells")
+        D0 = fem.functionspace(msh, ("DG", 0))
+        self.far_cells = fem.Function(D0, name="far_cells")
         if sizes["h_far"] > sizes["h_coarse"]:
-            self.far_cells.x.array[: cells.size] = msh.h(tdim, cells) > 1.5 * sizes["h_coarse"]
+            self.far_cells.x.array[D0.dofmap.list[cells, 0]] = msh.h(tdim, cells) > 1.5 * sizes["h_coarse"]
             self.far_cells.x.scatter_forward()
 
         cell = msh.basix_cell()
