@@ -54,12 +54,11 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
     regions = ((min(1.0 + 0.15, width), min(column_height + 0.15, height), h_column or h_fine),
                (width, band, h_fine))
     for x_max, y_max, size in regions:
-        if h_far == h_coarse:
-            box(x_max, y_max, size, h_coarse, transition)
-            continue
-        if size < h_coarse:  # the same grading up to h_coarse, continued at its slope up to h_far
-            box(x_max, y_max, size, h_far, transition * (h_far - size) / (h_coarse - size))
-        box(x_max + transition, y_max + transition, h_coarse, h_far, far_distance)
+        # size to h_coarse over the transition layer, continued at that slope up to h_far
+        grading = transition * (h_far - size) / (h_coarse - size) if size < h_coarse else transition
+        box(x_max, y_max, size, h_far, grading)
+        if h_far > h_coarse:  # h_coarse throughout the reach, then the slow growth to h_far
+            box(x_max + transition, y_max + transition, h_coarse, h_far, far_distance)
     smallest = gmsh.model.mesh.field.add("Min")
     gmsh.model.mesh.field.setNumbers(smallest, "FieldsList", fields)
     gmsh.model.mesh.field.setAsBackgroundMesh(smallest)

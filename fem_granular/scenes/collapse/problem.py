@@ -33,10 +33,9 @@ def mesh_sizes(case):
     width, height, band = case.box()
     h = case.mesh.h_over_d * case.physics.d_star
     h_coarse = h * case.mesh.coarse_factor
-    far = max(h * case.mesh.far_factor, h_coarse)
     return {"width": width, "height": height, "h_fine": h, "h_coarse": h_coarse,
             "h_column": min(h * case.mesh.column_factor, h_coarse), "column_height": case.physics.aspect_ratio,
-            "band": band, "h_far": far, "far_distance": case.mesh.far_distance}
+            "band": band, "h_far": h * case.mesh.far_factor, "far_distance": case.mesh.far_distance}
 
 
 def rheology_values(case):
@@ -69,14 +68,15 @@ class CollapseProblem:
         self.geom = forms.Geometry(msh, ph.geometry)
         tdim = msh.topology.dim
         cells = np.arange(msh.topology.index_map(tdim).size_local, dtype=np.int32)
-        self.h_min = comm.allreduce(float(msh.h(tdim, cells).min()) if cells.size else np.inf, op=MPI.MIN)
+        cell_sizes = msh.h(tdim, cells)
+        self.h_min = comm.allreduce(float(cell_sizes.min()) if cells.size else np.inf, op=MPI.MIN)
         sizes = mesh_sizes(case)
         self.h_fine = sizes["h_fine"]
         # cells of the far light phase (mesh.far_factor): coarser than its coarse size, with a margin
         D0 = fem.functionspace(msh, ("DG", 0))
         self.far_cells = fem.Function(D0, name="far_cells")
         if sizes["h_far"] > sizes["h_coarse"]:
-            self.far_cells.x.array[D0.dofmap.list[cells, 0]] = msh.h(tdim, cells) > 1.5 * sizes["h_coarse"]
+            self.far_cells.x.array[D0.dofmap.list[cells, 0]] = cell_sizes > 1.5 * sizes["h_coarse"]
             self.far_cells.x.scatter_forward()
 
         cell = msh.basix_cell()
