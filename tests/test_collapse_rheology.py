@@ -20,7 +20,7 @@ SEED = dict(mu_s=0.4, mu_2=0.7, I_0=0.3)
 
 def params(law="jop", **over):
     base = dict(law=law, **SEED, d_star=0.05, phi=0.6, delta=1e-9, p_min=1e-12, eta_max=1e30, cap_exponent=1.0,
-                eta_min=0.0, alpha=1.9, mu_inf=0.0)
+                floor_exponent=1.0, eta_min=0.0, alpha=1.9, mu_inf=0.0)
     base.update(over)
     return rh.parameters(**base)
 
@@ -161,7 +161,7 @@ def test_ufl_and_numpy_give_the_same_viscosity():
         p = params(law, delta=1e-3, p_min=1e-3, eta_max=50.0, cap_exponent=2.0, eta_min=0.01)
         c = SimpleNamespace(**{k: (fem.Constant(msh, float(v)) if isinstance(v, float) else v)
                                for k, v in vars(p).items()})
-        c.cap_exponent = 2.0
+        c.cap_exponent, c.floor_exponent = 2.0, 1.0  # exponents stay numbers, as in problem.constants
         for gd2, pr in ((1e-8, 0.3), (0.04, 0.05), (4.0, 1.2), (1e-3, -0.01)):
             expr = rh.viscosity(ufl.as_ufl(gd2), ufl.as_ufl(pr), c)
             value = fem.assemble_scalar(fem.form(expr * ufl.dx(domain=msh)))

@@ -13,9 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fem_granular.scenes.collapse.problem import Diagnostics
-
-front = Diagnostics.front  # the run's own front definition, read the same way on the DCM deposit
+from fem_granular.scenes.collapse.deposit import front_radius as front  # the run's own rule, read on the DCM deposit
 
 DATA = Path(__file__).resolve().parent / "data" / "lagree2011_dcm_deposits.json"
 

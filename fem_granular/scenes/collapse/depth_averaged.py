@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.rheology import mu_jop
 
 DRY = 1e-8
@@ -107,14 +108,7 @@ class DepthAveraged:
         return dt
 
     def front(self, threshold):
-        below = np.flatnonzero(self.h < threshold)
-        if below.size == 0:
-            return float(self.edges[-1])
-        i = int(below[0])
-        if i == 0:
-            return 0.0
-        h0, h1 = self.h[i - 1], self.h[i]
-        return float(self.r[i - 1] + self.dr * (h0 - threshold) / (h0 - h1))
+        return front_radius(self.r, self.h, threshold, beyond=self.edges[-1])
 
     def run(self, t_end=None, arrest_energy=1e-4, arrest_after=0.5, front_thickness=None, max_steps=10 ** 6):
         """March to arrest (or ``t_end``); returns the summary scalars and the final profile."""

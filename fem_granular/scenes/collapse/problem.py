@@ -19,6 +19,7 @@ from fem_granular.scenes.collapse import forms
 from fem_granular.scenes.collapse.levelset import ConservativeLevelSet
 from fem_granular.scenes.collapse.markers import MarkerInterface
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
+from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertial_number, pressure_floor
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
@@ -54,7 +55,7 @@ def constants(msh, values, law):
     p = SimpleNamespace(**{k: fem.Constant(msh, float(v)) for k, v in values.items()})
     p.law = law
     p.cap_exponent = float(values["cap_exponent"])  # an exponent: keep it a number in the form
-    p.floor_exponent = float(values.get("floor_exponent", 1.0))
+    p.floor_exponent = float(values["floor_exponent"])  # likewise
     return p
 
 
@@ -230,21 +231,7 @@ class Diagnostics:
         """(r, thickness) on every rank: int H(psi - 1/2) dz ("core") or int psi dz ("psi") along verticals."""
         return self.sampler.thickness(self.problem.psi, which)
 
-    @staticmethod
-    def front(r, thickness, threshold):
-        """Outer edge of the pile: walk out from the axis until the thickness drops below ``threshold``.
-
-        Only material connected to the pile counts, so detached specks beyond a gap are ignored.
-        """
-        below = np.flatnonzero(thickness < threshold)
-        if below.size == 0:
-            return float(r[-1])
-        i = int(below[0])
-        if i == 0:
-            return 0.0
-        # linear interpolation of the crossing between bins i-1 and i
-        t0, t1 = thickness[i - 1], thickness[i]
-        return float(r[i - 1] + (r[i] - r[i - 1]) * (t0 - threshold) / (t0 - t1))
+    front = staticmethod(front_radius)
 
     def start(self):
         self.volume0 = self._scalar("volume")

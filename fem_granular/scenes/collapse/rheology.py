@@ -114,7 +114,7 @@ def viscosity(gamma_dot_sq, pressure, p):
     As a max (large m) the floor acts only where mu(I) p / |gamma_dot| falls below eta_min (thin, fast,
     low-pressure flow); added (m = 1) it also stiffens every fast flow by eta_min |gamma_dot|.
     ``p`` holds law, mu_s, mu_2, I_0, d_star, phi, delta, p_min, eta_max, cap_exponent, eta_min and
-    optionally floor_exponent (default 1, added).
+    floor_exponent (the case's `regularisation` block: problem.rheology_values).
     """
     p_plus = pressure_floor(pressure, p.p_min)
     g_delta = sqrt(gamma_dot_sq + p.delta * p.delta)
@@ -125,7 +125,7 @@ def viscosity(gamma_dot_sq, pressure, p):
             p.I_0 * sqrt(p.phi * p_plus) / p.d_star + g_delta)
     n = p.cap_exponent
     capped = (eta ** (-n) + p.eta_max ** (-n)) ** (-1.0 / n)
-    m = getattr(p, "floor_exponent", 1.0)
+    m = p.floor_exponent
     if m == 1.0:
         return capped + p.eta_min
     return (capped ** m + p.eta_min ** m) ** (1.0 / m)
