@@ -18,3 +18,20 @@ def front_radius(r, thickness, threshold, beyond=None):
         return 0.0
     t0, t1 = thickness[i - 1], thickness[i]
     return float(r[i - 1] + (r[i] - r[i - 1]) * (t0 - threshold) / (t0 - t1))
+
+
+def rim_slope(r, thickness, lower=0.2, upper=0.6):
+    """Surface slope -dh/dr of the deposit's outer flank: the least-squares line through the samples met
+    walking in from the edge, from the last one thicker than ``lower`` times the maximum to the first
+    thicker than ``upper`` times it (spec 4, small-a deposit: the sheared rim of a truncated cone rests
+    at about arctan mu_s). None if fewer than three samples lie there."""
+    r, thickness = np.asarray(r, dtype=float), np.asarray(thickness, dtype=float)
+    top = thickness.max()
+    above = np.flatnonzero(thickness > lower * top)
+    outer = int(above[-1])
+    inner = outer
+    while inner > 0 and thickness[inner - 1] < upper * top:
+        inner -= 1
+    if outer - inner < 2:
+        return None
+    return float(-np.polyfit(r[inner:outer + 1], thickness[inner:outer + 1], 1)[0])

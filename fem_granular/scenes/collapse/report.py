@@ -10,6 +10,7 @@ from fem_granular.output.plots import COLOURS, plt, save
 from fem_granular.scenes.collapse import depth_averaged, forms
 from fem_granular.scenes.collapse.case import lube_runout
 from fem_granular.scenes.collapse.dcm import compare, dcm_deposit
+from fem_granular.scenes.collapse.deposit import rim_slope
 from fem_granular.scenes.collapse.rheology import friction, inertial_number, pressure_floor
 
 
@@ -99,14 +100,17 @@ class Report:
             **reference,
             "runout_ratio": last["runout"] / reference["runout_lube"],
         }
+        _, r_last, thick_last, _ = self.profiles[-1]
+        slope = rim_slope(r_last, thick_last)  # spec 4: the sheared rim rests near arctan mu_s
+        summary.update(rim_slope=slope, rim_angle_deg=None if slope is None else math.degrees(math.atan(slope)),
+                       repose_angle_deg=math.degrees(math.atan(case.physics.mu_s)))
         cross = run_depth_averaged(case)
         summary.update(runout_depth_averaged=cross["runout"], final_height_depth_averaged=cross["final_height"],
                        t_stop_depth_averaged=cross["t_stop"])
         dcm = None
         deposit = dcm_deposit(a, case.physics.geometry)
         if deposit is not None:  # Lagree 2011's contact-dynamics deposit (spec T5)
-            _, r, thick, _ = self.profiles[-1]
-            dcm = compare(r, thick, deposit, case.diagnostics.front_thickness * case.physics.d_star)
+            dcm = compare(r_last, thick_last, deposit, case.diagnostics.front_thickness * case.physics.d_star)
             summary.update({k: v for k, v in dcm.items() if not k.startswith("dcm_")})
         if case.output.plots and run_dir.comm.rank == 0:
             self._plots(runner, summary, cross, dcm)

@@ -1,0 +1,34 @@
+"""The deposit's shape measures (collapse/deposit.py), on profiles whose answer is known."""
+
+import numpy as np
+
+from fem_granular.scenes.collapse.deposit import front_radius, rim_slope
+
+
+def truncated_cone(r, top, r_top, slope):
+    return np.clip(top - slope * np.maximum(r - r_top, 0.0), 0.0, None)
+
+
+def test_rim_slope_of_a_truncated_cone_is_its_flank():
+    r = np.linspace(0.0, 3.0, 301)
+    h = truncated_cone(r, 0.5, 1.0, 0.4)
+    np.testing.assert_allclose(rim_slope(r, h), 0.4, rtol=1e-12)
+    # a thin tail beyond 20 % of the top and a rounded summit above 60 % do not enter the fit
+    tail = np.where(h < 0.05, 0.05 * np.exp(-(r - r[np.argmax(h < 0.05)]) * 3.0), h)
+    rounded = np.where(h > 0.3, 0.3 + 0.2 * np.tanh((h - 0.3) / 0.2), tail)
+    np.testing.assert_allclose(rim_slope(r, rounded), 0.4, rtol=1e-12)
+    # a steeper flank reads steeper
+    np.testing.assert_allclose(rim_slope(r, truncated_cone(r, 0.5, 1.0, 0.6)), 0.6, rtol=1e-12)
+
+
+def test_rim_slope_needs_a_flank():
+    r = np.linspace(0.0, 1.0, 11)
+    assert rim_slope(r, np.where(r < 0.5, 1.0, 0.0)) is None  # a step: no sample between 20 and 60 %
+
+
+def test_front_of_the_truncated_cone_is_where_it_crosses_the_threshold():
+    r = np.linspace(0.0, 3.0, 301)
+    h = truncated_cone(r, 0.5, 1.0, 0.4)
+    np.testing.assert_allclose(front_radius(r, h, 0.1), 1.0 + 0.4 / 0.4, rtol=1e-12)
+    assert front_radius(r, np.ones_like(r), 0.1) == r[-1]  # no crossing: the last sample
+    assert front_radius(r, np.ones_like(r), 0.1, beyond=3.5) == 3.5
