@@ -24,6 +24,7 @@ def test_rim_slope_of_a_truncated_cone_is_its_flank():
 def test_rim_slope_needs_a_flank():
     r = np.linspace(0.0, 1.0, 11)
     assert rim_slope(r, np.where(r < 0.5, 1.0, 0.0)) is None  # a step: no sample between 20 and 60 %
+    assert rim_slope(r, np.zeros_like(r)) is None  # no deposit at all
 
 
 def test_front_of_the_truncated_cone_is_where_it_crosses_the_threshold():

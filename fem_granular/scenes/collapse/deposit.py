@@ -1,4 +1,5 @@
-"""The front rule shared by the 2D diagnostics, the depth-averaged model and the DCM comparison (NumPy only)."""
+"""Shape measures of a deposit profile h(r), shared by the 2D diagnostics, the depth-averaged model and the
+DCM comparison (NumPy only): the front rule and the slope of the outer flank."""
 
 import numpy as np
 
@@ -28,6 +29,8 @@ def rim_slope(r, thickness, lower=0.2, upper=0.6):
     r, thickness = np.asarray(r, dtype=float), np.asarray(thickness, dtype=float)
     top = thickness.max()
     above = np.flatnonzero(thickness > lower * top)
+    if above.size == 0:  # no deposit
+        return None
     outer = int(above[-1])
     inner = outer
     while inner > 0 and thickness[inner - 1] < upper * top:

@@ -16,10 +16,10 @@ from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
 from fem_granular.scenes.collapse import forms
+from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.levelset import ConservativeLevelSet
 from fem_granular.scenes.collapse.markers import MarkerInterface
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
-from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertial_number, pressure_floor
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
