@@ -13,25 +13,28 @@ import sys
 
 import h5py
 import numpy as np
-import yaml
+
+from fem_granular.case.loader import load_case
+from fem_granular.scenes.collapse.problem import rheology_values
+from fem_granular.scenes.collapse.rheology import pressure_floor
 
 
 def main(run):
-    case = yaml.safe_load(open(f"{run}/case.yaml"))
-    ph, reg = case["physics"], case["regularisation"]
-    d_star, phi = ph["d"] / ph["r0"], ph["phi"]
-    eta_min, p_min = reg["eta_min_scale"] * d_star ** 1.5, reg["p_min"]
+    case, _ = load_case(f"{run}/case.yaml")
+    values = rheology_values(case)  # the run's own d*, phi, p_min and eta_min
+    d_star, phi, eta_min, p_min = values["d_star"], values["phi"], values["eta_min"], values["p_min"]
+    axisymmetric = case.physics.geometry == "axisymmetric"
     f = h5py.File(f"{run}/fields.h5", "r")
     X, T = f["Mesh/mesh/geometry"][:], f["Mesh/mesh/topology"][:]
     a, b, c = X[T[:, 0]], X[T[:, 1]], X[T[:, 2]]
     area = 0.5 * np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
-    weight = area * ((a[:, 0] + b[:, 0] + c[:, 0]) / 3 if ph["geometry"] == "axisymmetric" else 1.0)
+    weight = area * ((a[:, 0] + b[:, 0] + c[:, 0]) / 3 if axisymmetric else 1.0)
     floor_total = total = 0.0
     for key in sorted(f["Function/I"], key=lambda k: float(k.replace("_", "."))):
         I, mu = f[f"Function/I/{key}"][:, 0], f[f"Function/mu_I/{key}"][:, 0]
         p = f[f"Function/pressure/{key}"][:, 0][T].mean(axis=1)
         grains = weight * np.clip(f[f"Function/psi/{key}"][:, 0][T].mean(axis=1), 0.0, 1.0)
-        p_plus = 0.5 * (p + np.sqrt(p * p + p_min * p_min))
+        p_plus = pressure_floor(p, p_min)
         gamma_dot = I * np.sqrt(phi * p_plus) / d_star
         tau_mu, tau_floor = mu * p_plus, eta_min * gamma_dot
         d_mu, d_floor = (grains * tau_mu * gamma_dot).sum(), (grains * tau_floor * gamma_dot).sum()

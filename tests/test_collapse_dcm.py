@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from fem_granular.scenes.collapse.dcm import compare, dcm_deposit, dcm_surface, front
+from fem_granular.scenes.collapse.dcm import compare, dcm_deposit, dcm_surface
+from fem_granular.scenes.collapse.deposit import front_radius
 
 
 @pytest.mark.parametrize("a", [0.5, 1.42, 6.26])
@@ -18,7 +19,8 @@ def test_the_stored_deposits_hold_their_columns(a):
 
 
 def test_runouts_grow_with_a_and_only_planar_cases_match():
-    runouts = [compare([0.0, 1.0], [0.0, 0.0], dcm_deposit(a, "planar"), 0.02)["runout_dcm"] for a in (0.5, 1.42, 6.26)]
+    runouts = [compare([0.0, 1.0], [0.0, 0.0], dcm_deposit(a, "planar"), 0.02)[0]["runout_dcm"]
+               for a in (0.5, 1.42, 6.26)]
     assert 0.5 < runouts[0] < runouts[1] < runouts[2]
     assert dcm_deposit(1.42, "axisymmetric") is None and dcm_deposit(1.0, "planar") is None
 
@@ -26,12 +28,8 @@ def test_runouts_grow_with_a_and_only_planar_cases_match():
 def test_a_run_equal_to_the_deposit_has_no_error_and_a_stretched_one_has():
     deposit = dcm_deposit(1.42, "planar")
     x = np.linspace(0.0, deposit["x"][-1], 4000)
-    same = compare(x, dcm_surface(deposit, x), deposit, 0.02)
+    same, _ = compare(x, dcm_surface(deposit, x), deposit, 0.02)
     assert same["deposit_error_dcm"] < 1e-3
-    assert front(x, dcm_surface(deposit, x), 0.02) - 1.0 == pytest.approx(same["runout_dcm"], rel=1e-3)
-    stretched = compare(1.2 * x, dcm_surface(deposit, x) / 1.2, deposit, 0.02)  # the same area, 20 % longer
+    assert front_radius(x, dcm_surface(deposit, x), 0.02) - 1.0 == pytest.approx(same["runout_dcm"], rel=1e-3)
+    stretched, _ = compare(1.2 * x, dcm_surface(deposit, x) / 1.2, deposit, 0.02)  # the same area, 20 % longer
     assert 0.1 < stretched["deposit_error_dcm"] < 0.5
-
-
-def test_front_interpolates_between_samples():
-    assert front(np.array([0.0, 1.0, 2.0]), np.array([1.0, 0.5, 0.0]), 0.25) == pytest.approx(1.5)

@@ -31,5 +31,7 @@ def test_front_of_the_truncated_cone_is_where_it_crosses_the_threshold():
     r = np.linspace(0.0, 3.0, 301)
     h = truncated_cone(r, 0.5, 1.0, 0.4)
     np.testing.assert_allclose(front_radius(r, h, 0.1), 1.0 + 0.4 / 0.4, rtol=1e-12)
+    assert front_radius(np.array([0.0, 1.0, 2.0]), np.array([1.0, 0.5, 0.0]), 0.25) == 1.5  # between samples
+    assert front_radius(r, np.zeros_like(r), 0.1) == 0.0  # nothing at the axis: no pile
     assert front_radius(r, np.ones_like(r), 0.1) == r[-1]  # no crossing: the last sample
     assert front_radius(r, np.ones_like(r), 0.1, beyond=3.5) == 3.5

@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 
 # the run's own front and rim rules, read the same way on the DCM deposit
-from fem_granular.scenes.collapse.deposit import front_radius as front
-from fem_granular.scenes.collapse.deposit import rim_slope
+from fem_granular.scenes.collapse.deposit import front_radius, rim_slope
 
 DATA = Path(__file__).resolve().parent / "data" / "lagree2011_dcm_deposits.json"
 
@@ -45,14 +44,14 @@ def dcm_surface(deposit, x):
 
 
 def compare(r, thickness, deposit, threshold, samples=4000):
-    """A run's final thickness h(r) against the DCM deposit: the DCM's runout and height read like the
-    run's (front where h falls below ``threshold``, in L0; the outer flank's slope), and the profile
-    difference int |h - h_DCM| dx / int h_DCM dx."""
+    """A run's final thickness h(r) against the DCM deposit. Returns the scalars (the DCM's runout, height
+    and outer-flank slope read like the run's, the front where h falls below ``threshold``, in L0; the
+    profile difference int |h - h_DCM| dx / int h_DCM dx) and the DCM surface (x, h_DCM) it used."""
     r, thickness = np.asarray(r, dtype=float), np.asarray(thickness, dtype=float)
     x = np.linspace(0.0, max(deposit["x"][-1], r[-1]), samples)
     reference = dcm_surface(deposit, x)
     run = np.interp(x, r, thickness, right=0.0)
-    return {"runout_dcm": front(x, reference, threshold) - 1.0, "final_height_dcm": float(reference.max()),
-            "rim_slope_dcm": rim_slope(x, reference),
-            "deposit_error_dcm": float(np.trapezoid(np.abs(run - reference), x) / np.trapezoid(reference, x)),
-            "dcm_x": x, "dcm_h": reference}
+    scalars = {"runout_dcm": front_radius(x, reference, threshold) - 1.0, "final_height_dcm": float(reference.max()),
+               "rim_slope_dcm": rim_slope(x, reference),
+               "deposit_error_dcm": float(np.trapezoid(np.abs(run - reference), x) / np.trapezoid(reference, x))}
+    return scalars, (x, reference)

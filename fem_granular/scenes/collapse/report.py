@@ -110,13 +110,13 @@ class Report:
         dcm = None
         deposit = dcm_deposit(a, case.physics.geometry)
         if deposit is not None:  # Lagree 2011's contact-dynamics deposit (spec T5)
-            dcm = compare(r_last, thick_last, deposit, case.diagnostics.front_thickness * case.physics.d_star)
-            summary.update({k: v for k, v in dcm.items() if not k.startswith("dcm_")})
+            scalars, dcm = compare(r_last, thick_last, deposit, case.diagnostics.front_thickness * case.physics.d_star)
+            summary.update(scalars)
         if case.output.plots and run_dir.comm.rank == 0:
             self._plots(runner, summary, cross, dcm)
         return summary
 
-    def _plots(self, runner, summary, cross, dcm=None):
+    def _plots(self, runner, summary, cross, dcm=None):  # dcm: the DCM surface (x, h) or None
         case = self.case
         rows = runner.rows
         title = case.title or f"collapse a = {case.physics.aspect_ratio:g} ({case.physics.geometry})"
@@ -130,7 +130,7 @@ class Report:
             ax.plot(r, smeared, color=colour, linestyle=":", linewidth=0.8)
         ax.plot(cross["r"], cross["h"], color="k", linewidth=0.8, label="depth-averaged, final")
         if dcm is not None:
-            ax.plot(dcm["dcm_x"], dcm["dcm_h"], color="0.45", linewidth=2.0, alpha=0.6,
+            ax.plot(*dcm, color="0.45", linewidth=2.0, alpha=0.6,
                     label="contact dynamics, deposit (Lagree 2011)")
         ax.axvline(1.0 + summary["runout_lube"], color="k", linestyle="--", linewidth=0.8,
                    label="Lube 2005 L_inf" if case.physics.geometry == "planar" else "Lube 2004 r_inf")
