@@ -36,7 +36,8 @@ def main(run):
         grains = weight * np.clip(f[f"Function/psi/{key}"][:, 0][T].mean(axis=1), 0.0, 1.0)
         p_plus = pressure_floor(p, p_min)
         gamma_dot = I * np.sqrt(phi * p_plus) / d_star
-        tau_mu, tau_floor = mu * p_plus, eta_min * gamma_dot
+        floor = eta_min * np.sqrt(d_star) * gamma_dot if values["floor"] == "bagnold" else eta_min
+        tau_mu, tau_floor = mu * p_plus, floor * gamma_dot
         d_mu, d_floor = (grains * tau_mu * gamma_dot).sum(), (grains * tau_floor * gamma_dot).sum()
         flowing = grains * (gamma_dot > 0.1)
         ratio = tau_floor / np.maximum(tau_mu, 1e-300)

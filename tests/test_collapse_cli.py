@@ -23,6 +23,8 @@ A1 = CASES / "collapse" / "a1.yaml"
         ({}, {"h_over_d": 0.1}, ["finer than d/4", "ill posed", "barker_gray"]),
         ({"d": 0.05}, {}, ["d = 0.05 m must be smaller than r0"]),
         ({"geometry": "spherical"}, {}, ["physics.geometry", "spherical", "axisymmetric"]),
+        ({"stop_length": 1.5, "law": "barker_gray"}, {}, ["stop_length = 1.5", "law: jop"]),
+        ({"stop_length": -1.0}, {}, ["physics.stop_length", "-1.0"]),
     ],
 )
 def test_bad_collapse_case_exits_2(cli, write_case, tmp_path, physics, mesh, words):

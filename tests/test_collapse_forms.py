@@ -140,7 +140,7 @@ def pipe_flow(nr, kind, delta=1e-2, length=0.25):
     msh = mesh.create_rectangle(COMM, [[0.0, 0.0], [1.0, length]], [nr, max(1, nr // 4)])
     P = pipe_pressure(kind)
     values = dict(**JOP, d_star=0.05, phi=0.6, delta=delta, p_min=1e-8, eta_max=1e8, cap_exponent=1.0,
-                  floor_exponent=1.0, eta_min=0.0, alpha=1.9, mu_inf=0.0, I_1N=0.02, A_minus=3e3)
+                  floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0, I_1N=0.02, A_minus=3e3)
     p = constants(msh, values, "jop")
     geom = forms.Geometry(msh, kind)
     W = taylor_hood(msh)
@@ -191,7 +191,7 @@ def incline_layer(theta_deg, nz, delta=1e-5, length=0.25, nx=2, d_star=0.05):
     msh = mesh.create_rectangle(COMM, [[0.0, 0.0], [length, 1.0]], [nx, nz])
     theta = np.radians(theta_deg)
     values = dict(**JOP, d_star=d_star, phi=0.6, delta=delta, p_min=1e-8, eta_max=1e8, cap_exponent=1.0,
-                  floor_exponent=1.0, eta_min=0.0, alpha=1.9, mu_inf=0.0, I_1N=0.02, A_minus=3e3)
+                  floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0, I_1N=0.02, A_minus=3e3)
     p = constants(msh, values, "jop")
     geom = forms.Geometry(msh, "planar")
     W = taylor_hood(msh)

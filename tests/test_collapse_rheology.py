@@ -20,7 +20,7 @@ SEED = dict(mu_s=0.4, mu_2=0.7, I_0=0.3)
 
 def params(law="jop", **over):
     base = dict(law=law, **SEED, d_star=0.05, phi=0.6, delta=1e-9, p_min=1e-12, eta_max=1e30, cap_exponent=1.0,
-                floor_exponent=1.0, eta_min=0.0, alpha=1.9, mu_inf=0.0)
+                floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0)
     base.update(over)
     return rh.parameters(**base)
 
@@ -78,6 +78,32 @@ def test_floor_exponent_blends_from_the_sum_to_lagrees_max():
         assert max(eta, eta_min) <= blended <= 2 ** (1 / 16) * max(eta, eta_min)
         if max(eta, eta_min) > 3 * min(eta, eta_min):
             assert blended == pytest.approx(max(eta, eta_min), rel=1e-7)
+
+
+def test_bagnold_floor_is_collisional_and_meets_lagrees_at_the_grain_rate():
+    """floor: bagnold adds eta_min |gamma_dot| sqrt(d*) (stress rho d^2 gamma_dot^2), Lagree's eta_min at
+    |gamma_dot| = d*^-1/2 (the grain rate sqrt(g/d)), nothing at rest."""
+    d_star = 0.05
+    eta_min = d_star ** 1.5
+    grain_rate = 1.0 / np.sqrt(d_star)
+    for gamma_dot in (1e-4, 0.3, grain_rate, 20.0):
+        law = lambda **over: rh.viscosity(gamma_dot ** 2, 0.2, params(delta=1e-9, eta_max=100.0, d_star=d_star, **over))
+        eta = law(eta_min=0.0)
+        assert law(eta_min=eta_min, floor="bagnold") == pytest.approx(eta + eta_min * gamma_dot / grain_rate, rel=1e-12)
+        assert law(eta_min=eta_min) == pytest.approx(eta + eta_min, rel=1e-12)
+    assert law(eta_min=eta_min, floor="bagnold") > law(eta_min=eta_min)  # above the grain rate: stiffer
+
+
+def test_stop_friction_inverts_pouliquens_h_stop_law():
+    """A layer H thick at tan(theta) = stop_friction(H) sits exactly on Pouliquen's h_stop curve,
+    h_stop(theta) = L (mu_2 - tan theta) / (tan theta - mu_s); deep layers keep mu_s, thin ones reach mu_2."""
+    L = 1.46 * 0.057
+    H = np.logspace(-3, 2, 40)
+    tan_theta = rh.stop_friction(H, 0.4, 0.7, L)
+    assert np.allclose(L * (0.7 - tan_theta) / (tan_theta - 0.4), H, rtol=1e-10)
+    assert np.all(np.diff(tan_theta) < 0)
+    assert rh.stop_friction(0.0, 0.4, 0.7, L) == pytest.approx(0.7)
+    assert rh.stop_friction(1e6 * L, 0.4, 0.7, L) == pytest.approx(0.4, rel=1e-5)
 
 
 def test_well_posed_ranges_match_spec_section_2_1():
@@ -157,8 +183,8 @@ def test_vertical_pipe_refuses_a_stress_beyond_mu_2_p():
 
 def test_ufl_and_numpy_give_the_same_viscosity():
     msh = mesh.create_unit_square(MPI.COMM_SELF, 1, 1)
-    for law in ("jop", "barker_gray"):
-        p = params(law, delta=1e-3, p_min=1e-3, eta_max=50.0, cap_exponent=2.0, eta_min=0.01)
+    for law, floor in (("jop", "lagree"), ("barker_gray", "lagree"), ("jop", "bagnold")):
+        p = params(law, delta=1e-3, p_min=1e-3, eta_max=50.0, cap_exponent=2.0, eta_min=0.01, floor=floor)
         c = SimpleNamespace(**{k: (fem.Constant(msh, float(v)) if isinstance(v, float) else v)
                                for k, v in vars(p).items()})
         c.cap_exponent, c.floor_exponent = 2.0, 1.0  # exponents stay numbers, as in problem.constants

@@ -201,7 +201,8 @@ def _case(quick, overrides):
 # fingerprint there, so the reference stays valid
 _LATER_KEYS = {("mesh", "column_factor"): 1.0, ("mesh", "far_factor"): 0.0, ("mesh", "far_distance"): 1.0,
                ("mesh", "width_factor"): 1.6, ("mesh", "quadrature_degree"): 6, ("diagnostics", "far_bound"): 0.01,
-               ("regularisation", "floor_exponent"): 1.0}
+               ("regularisation", "floor_exponent"): 1.0, ("regularisation", "floor"): "lagree",
+               ("physics", "stop_length"): 0.0}
 
 
 def _fingerprint(case):

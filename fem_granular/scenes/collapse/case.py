@@ -37,6 +37,9 @@ class Physics(Strict):
         "jop", "friction law: jop mu(I) (the seed's eq. 3), or barker_gray (partial regularisation, well posed at low I)")
     alpha: float = key(1.9, "Barker-Gray low-I exponent constant", "1", "α", gt=0)
     mu_inf: float = key(0.0, "Barker-Gray high-I slope (0 = Jop's law above I_1N)", "1", "μ_∞", ge=0)
+    stop_length: float = key(0.0, "Pouliquen's h_stop length L: a layer H thick holds the static friction "
+                             "mu_s + (mu_2 - mu_s)/(1 + H/L), H the local grain thickness (0: off, the local law)",
+                             "d", "L/d", ge=0, le=20)
 
     @model_validator(mode="after")
     def _ordering(self):
@@ -44,6 +47,9 @@ class Physics(Strict):
             raise ValueError(f"mu_2 = {self.mu_2} must exceed mu_s = {self.mu_s} (mu(I) must increase with I)")
         if self.d >= self.r0:
             raise ValueError(f"d = {self.d} m must be smaller than r0 = {self.r0} m")
+        if self.stop_length > 0 and self.law != "jop":
+            raise ValueError(f"stop_length = {self.stop_length} needs law: jop (the Barker-Gray low-I branch is "
+                             "built on a constant mu_s); allowed: stop_length = 0 with barker_gray")
         return self
 
     @property
@@ -65,6 +71,9 @@ class Regularisation(Strict):
                                 "(default: it keeps films thinner than a grain from spreading); 16 is Lagree's "
                                 "max(eta, eta_min) to 4 % (docs/collapse_study.md, session 11)", "1", "m",
                                 ge=1, le=32)
+    floor: Literal["lagree", "bagnold"] = key(
+        "lagree", "form of the viscosity floor: lagree, the constant eta_min (Lagree 2011); bagnold, the collisional "
+        "eta_min |gamma_dot| sqrt(d/g) = rho d^2 |gamma_dot| (equal at the grain rate sqrt(g/d), zero at rest)")
     eta_min_scale: float = key(1.0, "viscosity floor in units of Lagree's rho d sqrt(g d) = d*^1.5 (0: none)",
                                "1", "η_min/(ρ d √(g d))", ge=0, le=10)
 

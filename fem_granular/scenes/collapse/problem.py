@@ -20,7 +20,7 @@ from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.levelset import ConservativeLevelSet
 from fem_granular.scenes.collapse.markers import MarkerInterface
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
-from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertial_number, pressure_floor
+from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertial_number, pressure_floor, stop_friction
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
 
@@ -44,7 +44,7 @@ def rheology_values(case):
     ph, reg = case.physics, case.regularisation
     values = {"mu_s": ph.mu_s, "mu_2": ph.mu_2, "I_0": ph.I_0, "d_star": ph.d_star, "phi": ph.phi,
               "delta": reg.delta, "p_min": reg.p_min, "eta_max": reg.eta_max, "cap_exponent": reg.cap_exponent,
-              "floor_exponent": reg.floor_exponent,
+              "floor_exponent": reg.floor_exponent, "floor": reg.floor,
               "eta_min": reg.eta_min_scale * ph.d_star ** 1.5, "alpha": ph.alpha, "mu_inf": ph.mu_inf}
     values["I_1N"], values["A_minus"] = barker_gray_constants(ph.mu_s, ph.mu_2, ph.I_0, ph.alpha, ph.mu_inf)
     return values
@@ -52,7 +52,7 @@ def rheology_values(case):
 
 def constants(msh, values, law):
     """The parameter namespace of the forms: floats become fem.Constant (changeable without recompiling)."""
-    p = SimpleNamespace(**{k: fem.Constant(msh, float(v)) for k, v in values.items()})
+    p = SimpleNamespace(**{k: v if isinstance(v, str) else fem.Constant(msh, float(v)) for k, v in values.items()})
     p.law = law
     p.cap_exponent = float(values["cap_exponent"])  # an exponent: keep it a number in the form
     p.floor_exponent = float(values["floor_exponent"])  # likewise
@@ -96,6 +96,11 @@ class CollapseProblem:
         values.update(rho_air=case.two_phase.rho_air, eta_air=case.two_phase.eta_air,
                       mu_w=case.base.mu_w, epsilon=case.base.epsilon)
         self.p = constants(msh, values, ph.law)
+        self.mu_static = None
+        if ph.stop_length > 0:  # h_stop: mu_s becomes a cell field of the local grain thickness, lagged a step
+            self.mu_static = fem.Function(D0, name="mu_static")
+            self.mu_static_r = D0.tabulate_dof_coordinates()[:, 0]
+            self.p.mu_s = self.mu_static
         u, pr = ufl.split(self.w)
         (u_now, _), (u_n, _), (u_nm1, _) = self.history.split()
         v, q = ufl.TestFunctions(self.W)
@@ -162,6 +167,7 @@ class CollapseProblem:
         self.history.store()
         self.history.store()
         self.history.steps_kept = 0
+        self.update_static_friction()
         self.diagnostics.start()
 
     def advance_interface(self, dt, context=None):
@@ -170,6 +176,22 @@ class CollapseProblem:
             self.velocity.x.array[:] = self.w.x.array[self.V_dofs]
             self.velocity.x.scatter_forward()
         self.interface.advect(dt, self.speed_max(), self.h_min, context)
+        self.update_static_friction()
+
+    def grain_thickness(self):
+        """(r, H) on every rank: the grains' thickness along verticals (the markers' own, or psi's core)."""
+        if self.markers is not None:
+            return self.diagnostics.marker_bins, self.markers.thickness(self.diagnostics.marker_edges)
+        return self.diagnostics.thickness("core")
+
+    def update_static_friction(self):
+        """mu_s(H(r)) of the h_stop closure from the current interface (no-op with the local law)."""
+        if self.mu_static is None:
+            return
+        ph = self.case.physics
+        r, H = self.grain_thickness()
+        self.mu_static.x.array[:] = stop_friction(np.interp(self.mu_static_r, r, H), ph.mu_s, ph.mu_2,
+                                                  ph.stop_length * ph.d_star)
 
     def speed_max(self):
         values = self.w.x.array[self.V_dofs].reshape(-1, 2)

@@ -17,7 +17,10 @@ Glossary (symbol -> meaning):
     eta_min    viscosity floor (Lagree 2011 2.3.1: rho d sqrt(g d), i.e. d*^1.5), blended as
                (eta^m + eta_min^m)^(1/m) with floor_exponent m: m = 1 adds it (the cases' default),
                large m is Lagree's and Basilisk's max(eta, eta_min)
+               floor "bagnold" makes it rate dependent, eta_min |gamma_dot| sqrt(d/g) = rho d^2 |gamma_dot|: the
+               collisional (Bagnold) stress rho d^2 gamma_dot^2, equal to Lagree's floor at the grain rate sqrt(g/d)
     alpha, mu_inf, I_1N, A_minus   Barker & Gray 2017 partial regularisation (low-I branch)
+    H, L       local grain thickness and Pouliquen's h_stop length (stop_friction), in r0
 """
 
 from types import SimpleNamespace
@@ -98,6 +101,12 @@ def barker_gray_constants(mu_s, mu_2, I_0, alpha=1.9, mu_inf=0.0):
     return I1, float(A)
 
 
+def stop_friction(H, mu_s, mu_2, L):
+    """Static friction of a layer H thick (Pouliquen 1999's h_stop law inverted, mu_s = tan theta_1, mu_2 = tan
+    theta_2): mu_s + (mu_2 - mu_s) / (1 + H/L); -> mu_s for H >> L, mu_2 for H -> 0 (NumPy or UFL)."""
+    return mu_s + (mu_2 - mu_s) / (1.0 + H / L)
+
+
 def friction(I, p):
     """mu(I) for the parameter set ``p`` (a namespace with law, mu_s, mu_2, I_0, and the Barker-Gray constants)."""
     if p.law == "barker_gray":
@@ -113,7 +122,7 @@ def viscosity(gamma_dot_sq, pressure, p):
     with g_delta = sqrt(|gamma_dot|^2 + delta^2). Barker-Gray: mu(I_delta) p_+ / g_delta.
     As a max (large m) the floor acts only where mu(I) p / |gamma_dot| falls below eta_min (thin, fast,
     low-pressure flow); added (m = 1) it also stiffens every fast flow by eta_min |gamma_dot|.
-    ``p`` holds law, mu_s, mu_2, I_0, d_star, phi, delta, p_min, eta_max, cap_exponent, eta_min and
+    ``p`` holds law, mu_s, mu_2, I_0, d_star, phi, delta, p_min, eta_max, cap_exponent, eta_min, floor and
     floor_exponent (the case's `regularisation` block: problem.rheology_values).
     """
     p_plus = pressure_floor(pressure, p.p_min)
@@ -125,10 +134,11 @@ def viscosity(gamma_dot_sq, pressure, p):
             p.I_0 * sqrt(p.phi * p_plus) / p.d_star + g_delta)
     n = p.cap_exponent
     capped = (eta ** (-n) + p.eta_max ** (-n)) ** (-1.0 / n)
+    floor = p.eta_min * sqrt(p.d_star) * g_delta if p.floor == "bagnold" else p.eta_min
     m = p.floor_exponent
     if m == 1.0:
-        return capped + p.eta_min
-    return (capped ** m + p.eta_min ** m) ** (1.0 / m)
+        return capped + floor
+    return (capped ** m + floor ** m) ** (1.0 / m)
 
 
 def bagnold(z, h, theta, mu_s, mu_2, I_0, d_star, phi):

@@ -66,6 +66,7 @@ class CollapseRun:
             pb.markers.restore(state)
         else:
             pb.interface.moved = state["moved"]
+        pb.update_static_friction()
 
     def _check(self, row, t):
         diag = self.case.diagnostics
