@@ -16,13 +16,14 @@ import numpy as np
 
 from fem_granular.case.loader import load_case
 from fem_granular.scenes.collapse.problem import rheology_values
-from fem_granular.scenes.collapse.rheology import pressure_floor
+from fem_granular.scenes.collapse.rheology import parameters, pressure_floor, viscosity_floor
 
 
 def main(run):
     case, _ = load_case(f"{run}/case.yaml")
     values = rheology_values(case)  # the run's own d*, phi, p_min and eta_min
-    d_star, phi, eta_min, p_min = values["d_star"], values["phi"], values["eta_min"], values["p_min"]
+    d_star, phi, p_min = values["d_star"], values["phi"], values["p_min"]
+    floor = parameters(**values)  # the floor's form and eta_min
     axisymmetric = case.physics.geometry == "axisymmetric"
     f = h5py.File(f"{run}/fields.h5", "r")
     X, T = f["Mesh/mesh/geometry"][:], f["Mesh/mesh/topology"][:]
@@ -36,8 +37,7 @@ def main(run):
         grains = weight * np.clip(f[f"Function/psi/{key}"][:, 0][T].mean(axis=1), 0.0, 1.0)
         p_plus = pressure_floor(p, p_min)
         gamma_dot = I * np.sqrt(phi * p_plus) / d_star
-        floor = eta_min * np.sqrt(d_star) * gamma_dot if values["floor"] == "bagnold" else eta_min
-        tau_mu, tau_floor = mu * p_plus, floor * gamma_dot
+        tau_mu, tau_floor = mu * p_plus, viscosity_floor(gamma_dot, floor) * gamma_dot
         d_mu, d_floor = (grains * tau_mu * gamma_dot).sum(), (grains * tau_floor * gamma_dot).sum()
         flowing = grains * (gamma_dot > 0.1)
         ratio = tau_floor / np.maximum(tau_mu, 1e-300)

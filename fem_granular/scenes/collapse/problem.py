@@ -178,18 +178,12 @@ class CollapseProblem:
         self.interface.advect(dt, self.speed_max(), self.h_min, context)
         self.update_static_friction()
 
-    def grain_thickness(self):
-        """(r, H) on every rank: the grains' thickness along verticals (the markers' own, or psi's core)."""
-        if self.markers is not None:
-            return self.diagnostics.marker_bins, self.markers.thickness(self.diagnostics.marker_edges)
-        return self.diagnostics.thickness("core")
-
     def update_static_friction(self):
         """mu_s(H(r)) of the h_stop closure from the current interface (no-op with the local law)."""
         if self.mu_static is None:
             return
         ph = self.case.physics
-        r, H = self.grain_thickness()
+        r, H = self.diagnostics.grain_thickness()
         self.mu_static.x.array[:] = stop_friction(np.interp(self.mu_static_r, r, H), ph.mu_s, ph.mu_2,
                                                   ph.stop_length * ph.d_star)
 
@@ -253,6 +247,14 @@ class Diagnostics:
         """(r, thickness) on every rank: int H(psi - 1/2) dz ("core") or int psi dz ("psi") along verticals."""
         return self.sampler.thickness(self.problem.psi, which)
 
+    def grain_thickness(self, core=None):
+        """(r, H) on every rank: the markers' own thickness per bin, or psi's core along verticals
+        (``core``: that (r, thickness) profile when it is already sampled)."""
+        markers = self.problem.markers
+        if markers is not None:
+            return self.marker_bins, markers.thickness(self.marker_edges)
+        return core if core is not None else self.thickness("core")
+
     front = staticmethod(front_radius)
 
     def start(self):
@@ -277,10 +279,7 @@ class Diagnostics:
         _, smeared = self.thickness("psi")
         threshold = pb.case.diagnostics.front_thickness * d_star
         weight = r if pb.geom.kind == "axisymmetric" else np.ones_like(r)
-        if pb.markers is not None:  # the grains' own thickness, not psi's
-            r_front, primary = self.marker_bins, pb.markers.thickness(self.marker_edges)
-        else:
-            r_front, primary = r, core
+        r_front, primary = self.grain_thickness((r, core))  # the markers' own thickness, not psi's
         front = self.front(r_front, primary, threshold)
         # outside the front: material the definition leaves out (psi fog, detached grains)
         if pb.markers is not None:

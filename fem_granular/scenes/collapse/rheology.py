@@ -114,6 +114,12 @@ def friction(I, p):
     return mu_jop(I, p.mu_s, p.mu_2, p.I_0)
 
 
+def viscosity_floor(rate, p):
+    """The floor eta_min at shear rate ``rate``: constant (floor "lagree"), or the collisional
+    eta_min rate sqrt(d*) = d*^2 rate (floor "bagnold"), the two equal at the grain rate d*^-1/2."""
+    return p.eta_min * sqrt(p.d_star) * rate if p.floor == "bagnold" else p.eta_min
+
+
 def viscosity(gamma_dot_sq, pressure, p):
     """Regularised granular viscosity eta(|gamma_dot|^2, p) (spec 3.1: R1 + p floor + smooth cap + floor).
 
@@ -134,7 +140,7 @@ def viscosity(gamma_dot_sq, pressure, p):
             p.I_0 * sqrt(p.phi * p_plus) / p.d_star + g_delta)
     n = p.cap_exponent
     capped = (eta ** (-n) + p.eta_max ** (-n)) ** (-1.0 / n)
-    floor = p.eta_min * sqrt(p.d_star) * g_delta if p.floor == "bagnold" else p.eta_min
+    floor = viscosity_floor(g_delta, p)
     m = p.floor_exponent
     if m == 1.0:
         return capped + floor
