@@ -31,6 +31,7 @@ def assert_falling(errors):
     assert all(b < a for a, b in zip(errors, errors[1:])), errors
 
 
+@pytest.mark.slow
 def test_incline_quick(tmp_path):
     report, rows = bench("incline", tmp_path)
     for model, key in (("zero_order", "error_u_surface"), ("first_order", "error_dissipation_surface")):
@@ -40,6 +41,7 @@ def test_incline_quick(tmp_path):
     assert "LU factorisation" in report
 
 
+@pytest.mark.slow
 def test_vibrocell_quick(tmp_path):
     report, rows = bench("vibrocell", tmp_path)
     for method in ("FEM P2/P1", "FEM P3/P2", "FEM 2D cell, elastic walls"):
@@ -53,6 +55,7 @@ def test_vibrocell_quick(tmp_path):
     assert "Cheapest adequate model" in report and "**FEM" in report
 
 
+@pytest.mark.slow
 def test_collapse_quick(tmp_path):
     report, rows = bench("collapse", tmp_path)
     two_d = [r for r in rows if r["method"].startswith("2D")]

@@ -124,6 +124,7 @@ def test_restart_on_two_ranks_from_a_serial_checkpoint(collapse, cli):
     assert (root / "serial_checkpoint.partial").exists()  # --output: the source is left as it was
 
 
+@pytest.mark.slow
 def test_a_stopped_sweep_restarts_keeping_finished_points(tmp_path, cli):
     """A sweep stopped in its first point resumes it from the checkpoint, runs the rest, equals the
     uninterrupted sweep, and a second restart keeps every finished point untouched."""

@@ -130,6 +130,7 @@ def test_cli_incline_quick_writes_csv_and_png(cli, tmp_path):
     assert "![sigma_varsigma](sigma_varsigma.png)" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", ["vibrocell", "collapse"])
 def test_cli_quick_maps_of_the_other_scenes(cli, tmp_path, scene):
     """`fem-granular stability SCENE --quick` (the CI form): every map has converged and failed
