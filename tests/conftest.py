@@ -38,14 +38,6 @@ def _free_meshes():
     gc.collect()
 
 
-def pytest_collection_modifyitems(items):
-    """Files holding a test marked slow run first (a stable sort: the order is otherwise pytest's), so
-    a parallel run (scripts/test: pytest-xdist, --dist loadfile) starts its longest files early and
-    its workers end together instead of one waiting on a long file handed out last."""
-    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
-    items.sort(key=lambda item: item.path not in slow_files)
-
-
 CLI_TIMEOUT = 1800  # s per subprocess
 
 
