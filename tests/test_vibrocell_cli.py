@@ -60,10 +60,9 @@ def test_column_run_writes_a_complete_folder(cli, tmp_path):
         assert (out / name).stat().st_size > 0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case, sets", [
     ("column_V3_gd.yaml", []),
-    ("walls_V3_gd.yaml", ["cells_x=4", "cells_y=32", "plots=false"]),
+    pytest.param("walls_V3_gd.yaml", ["cells_x=4", "cells_y=32", "plots=false"], marks=pytest.mark.slow),
 ])
 def test_two_ranks_equal_serial(cli, tmp_path, case, sets):
     results = {}
