@@ -7,13 +7,16 @@ checkpoint and INCOMPLETE.txt; resume it with ``run CASE --restart DIR.partial``
 """
 
 import argparse
+import hashlib
 import importlib
 import itertools
 import json
 import logging
+import re
 import shlex
 import sys
 import time
+import traceback
 from pathlib import Path
 
 from mpi4py import MPI
@@ -42,6 +45,9 @@ def _parser():
     run.add_argument("--output", "-o", help="output folder (default: output.directory, else results/<case name>)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a case key: dotted path or unique bare name, e.g. --set sigma=0.8")
+    run.add_argument("--max-dofs", type=int, default=None, metavar="N",
+                     help="refuse a case estimated above N unknowns (default 5 000 000; a case whose estimated "
+                          "memory exceeds the machine's is refused whatever N)")
     run.add_argument("--restart", metavar="DIR",
                      help="continue the time-dependent run in DIR (or DIR.partial) from its last checkpoint, on any "
                           "number of ranks; the case must be the checkpoint's (t_end, output, checkpoint may change); "
@@ -50,6 +56,7 @@ def _parser():
     validate = sub.add_parser("validate", help="check a case file and print it resolved")
     validate.add_argument("case")
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    validate.add_argument("--max-dofs", type=int, default=None, metavar="N", help="as for run")
 
     sub.add_parser("schema", help="print the JSON Schema of case files")
 
@@ -59,6 +66,7 @@ def _parser():
                        help="a key and its values; several --grid make a tensor grid")
     sweep.add_argument("--output", "-o")
     sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    sweep.add_argument("--max-dofs", type=int, default=None, metavar="N", help="as for run, for every point")
     sweep.add_argument("--restart", metavar="DIR",
                        help="continue a stopped sweep (DIR or DIR.partial): points finished with the same case are "
                             "kept, a stopped point resumes from its checkpoint, the others run")
@@ -82,23 +90,30 @@ def _output_dir(case, case_path, override):
     return Path("results") / Path(case_path).stem
 
 
-def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=()):
+def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=(), max_dofs=None):
     """Run one validated case into ``out_dir``; returns (exit code, summary or None).
+
+    A case estimated above ``max_dofs`` unknowns or the machine's memory (``case.size``) and an
+    output folder that may not be written are refused (CaseError) before anything is written.
 
     ``resume_from``: a run folder whose last checkpoint the run continues from (checked by
     ``checkpoint.check_restart``); ``overrides`` (the --set values) go into the resume command
     printed when the run is interrupted.
     """
+    from fem_granular.case.size import check_size
     from fem_granular.output.log import setup_logging
     from fem_granular.output.provenance import provenance
-    from fem_granular.output.run_dir import RunDirectory
+    from fem_granular.output.run_dir import NonFiniteResult, RunDirectory
+    from fem_granular.solve import stop as stop_signals
     from fem_granular.solve.checkpoint import RunInterrupted
     from fem_granular.solve.continuation import ContinuationError
-    from fem_granular.solve.snes import SolveError
+    from fem_granular.solve.snes import SolveError, check_petsc_options
     from fem_granular.solve.stepping import SteppingError
 
     comm = MPI.COMM_WORLD
-    run_dir = RunDirectory(out_dir, comm, resume_from=resume_from)
+    check_size(case, max_dofs=max_dofs, ranks=comm.size)
+    check_petsc_options(case.solver.petsc_options)
+    run_dir = RunDirectory(out_dir, comm, resume_from=resume_from, protect=(case_path,))
     setup_logging(case.output.log_level, run_dir.path("run.log"))
     scene = importlib.import_module(f"fem_granular.scenes.{case.scene}.scene")
     scene_errors = tuple(getattr(scene, name) for name in ("AdmissibilityError",) if hasattr(scene, name))
@@ -106,12 +121,28 @@ def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overri
     run_dir.write_text("case.yaml", _yaml(case.model_dump(mode="json")))
     t0 = time.perf_counter()
     try:
-        results = scene.run(case, run_dir)
-    except (SolveError, ContinuationError, SteppingError, *scene_errors) as error:
+        with stop_signals.SIGNALS:
+            results = scene.run(case, run_dir)
+            summary = {"case_file": str(case_path), **(extra or {}), **results,
+                       "wall_s": time.perf_counter() - t0,
+                       "provenance": provenance(comm), "case": case.model_dump(mode="json"), "case_as_given": raw}
+            if run_dir.restart_info is not None:
+                summary["restart"] = run_dir.restart_info
+            final = run_dir.finish(summary)
+    except CaseError:  # found once the run had begun (a PETSc option never read): nothing is kept
+        run_dir.discard()
+        raise
+    except (SolveError, ContinuationError, SteppingError, NonFiniteResult, *scene_errors) as error:
         run_dir.fail(error)
         log.error("run failed: %s", error)
         log.error("incomplete results left in %s", run_dir.staging)
         return EXIT_SOLVE_FAILED, None
+    except stop_signals.SolveInterrupted as stop:
+        run_dir.interrupted(f"Interrupted ({stop.reason}) during {stop.where}. Steady solves keep no resumable "
+                            f"state: run the case again.\n")
+        log.warning("run stopped (%s) during %s; no resumable state (steady solves are not checkpointed)",
+                    stop.reason, stop.where)
+        return EXIT_INTERRUPTED, None
     except RunInterrupted as stop:
         command = shlex.join(["fem-granular", "run", str(case_path), "--restart", str(run_dir.staging),
                               *[part for item in overrides for part in ("--set", item)]])
@@ -121,12 +152,6 @@ def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overri
                     stop.path)
         log.warning("resume with: %s", command)
         return EXIT_INTERRUPTED, None
-    summary = {"case_file": str(case_path), **(extra or {}), **results,
-               "wall_s": time.perf_counter() - t0,
-               "provenance": provenance(comm), "case": case.model_dump(mode="json"), "case_as_given": raw}
-    if run_dir.restart_info is not None:
-        summary["restart"] = run_dir.restart_info
-    final = run_dir.finish(summary)
     log.info("wrote %s (%.2f s)", final, summary["wall_s"])
     return 0, summary
 
@@ -140,18 +165,26 @@ def _yaml(data):
 def cmd_run(args):
     case, raw = load_case(args.case, args.set)
     if not args.restart:
-        code, _ = run_case(case, raw, args.case, _output_dir(case, args.case, args.output), overrides=args.set)
+        code, _ = run_case(case, raw, args.case, _output_dir(case, args.case, args.output), overrides=args.set,
+                           max_dofs=args.max_dofs)
         return code
     from fem_granular.solve.checkpoint import check_restart
 
     source, _, _ = check_restart(args.restart, case)  # refused here (exit 2) before anything is written
     out_dir = Path(args.output) if args.output else source.with_name(source.name.removesuffix(".partial"))
-    code, _ = run_case(case, raw, args.case, out_dir, resume_from=source, overrides=args.set)
+    code, _ = run_case(case, raw, args.case, out_dir, resume_from=source, overrides=args.set,
+                       max_dofs=args.max_dofs)
     return code
 
 
 def cmd_validate(args):
+    from fem_granular.case.size import check_size
+
+    from fem_granular.solve.snes import check_petsc_options
+
     case, _ = load_case(args.case, args.set)
+    check_size(case, max_dofs=args.max_dofs, ranks=MPI.COMM_WORLD.size)
+    check_petsc_options(case.solver.petsc_options)
     _print0(_yaml(case.model_dump(mode="json")), end="")
     _print0(f"{args.case}: valid {case.scene} case", file=sys.stderr)
     return 0
@@ -168,6 +201,20 @@ def cmd_schema(args):
     return 0
 
 
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+=-]+")
+
+
+def point_name(coords):
+    """The folder name of a sweep point: ``key=value`` pairs joined by '_', every character outside
+    [A-Za-z0-9._+=-] replaced by '_' (so no value can leave the sweep folder: no '/', no '..' alone),
+    with a hash of the full text appended when a character was replaced or the name is over 120 long."""
+    text = "_".join(f"{key}={value}" for key, value in coords.items())
+    name = _UNSAFE.sub("_", text).strip(".") or "point"
+    if name != text or len(name) > 120:  # the hash keeps two values that differ only in what was replaced apart
+        name = f"{name[:100]}-{hashlib.sha1(text.encode()).hexdigest()[:8]}"
+    return name
+
+
 def _parse_grid(scene, grids):
     axes = []
     for grid in grids:
@@ -175,6 +222,8 @@ def _parse_grid(scene, grids):
             raise CaseError(f"--grid {grid!r}: expected KEY=v1,v2,...")
         key, text = grid.split("=", 1)
         path = resolve_key(scene, key.strip())
+        if any(path == other for _, other, _ in axes):
+            raise CaseError(f"--grid {grid!r}: {path} is already a grid axis; give its values in one --grid")
         values = [parse_value(v) for v in text.split(",") if v.strip()]
         if not values:
             raise CaseError(f"--grid {grid!r}: no values")
@@ -194,16 +243,24 @@ def cmd_sweep(args):
         assignments = [f"{path}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}"
                        for (_, path, _), v in zip(axes, combo)]
         case, raw_point = load_case(args.case, [*args.set, *assignments])  # every point validated first
-        name = "_".join(f"{key}={v}" for (key, _, _), v in zip(axes, combo))
-        points.append((name, dict(zip([k for k, _, _ in axes], combo)), case, raw_point))
+        coords = dict(zip([k for k, _, _ in axes], combo))
+        points.append((point_name(coords), coords, case, raw_point))
+    from fem_granular.case.size import check_size
+
+    for name, _, case, _ in points:  # every point's size before the first runs
+        check_size(case, max_dofs=args.max_dofs, ranks=MPI.COMM_WORLD.size)
+    names = [name for name, _, _, _ in points]
+    if len(set(names)) != len(names):
+        twice = next(name for name in names if names.count(name) > 1)
+        raise CaseError(f"--grid: two points would share the folder {twice!r}; give distinct values")
     if args.restart:
         from fem_granular.solve.checkpoint import restart_folder
 
         source = restart_folder(args.restart, "sweep")  # refused here (exit 2) before anything is written
         root = Path(args.output) if args.output else source.with_name(source.name.removesuffix(".partial"))
-        sweep_dir = RunDirectory(root, resume_from=source)
+        sweep_dir = RunDirectory(root, resume_from=source, protect=(args.case,))
     else:
-        sweep_dir = RunDirectory(_output_dir(base, args.case, args.output))
+        sweep_dir = RunDirectory(_output_dir(base, args.case, args.output), protect=(args.case,))
     root = sweep_dir.final
     rows = []
     failed = 0
@@ -235,10 +292,20 @@ def cmd_sweep(args):
             scalar_chart(sweep_dir.path("sweep.png"), [row[first] for row in ok], first,
                          {k: [row.get(k, float("nan")) for row in ok] for k in scalars[:12]},
                          title=f"{base.scene} sweep ({len(ok)} of {len(rows)} points)")
+    if failed:  # the sweep is not done: it stays DIR.partial (sweep.csv says which points), resumable
+        names = [name for (name, _, _, _), row in zip(points, rows) if row["status"] != "ok"]
+        command = shlex.join(["fem-granular", "sweep", str(args.case),
+                              *[part for grid in args.grid for part in ("--grid", grid)],
+                              *[part for item in args.set for part in ("--set", item)],
+                              "--restart", str(sweep_dir.staging)])
+        sweep_dir.fail(RuntimeError(f"{failed} of {len(rows)} points failed ({', '.join(names)}); their folders "
+                                    f"hold FAILED.txt. Run them again with:\n  {command}"))
+        _print0(f"sweep: {failed} of {len(rows)} points failed; results in {sweep_dir.staging}", file=sys.stderr)
+        return EXIT_SOLVE_FAILED
     sweep_dir.finish({"case_file": args.case, "grid": {k: v for k, _, v in axes}, "points": rows,
                       "failed_points": failed})
-    _print0(f"sweep: {len(rows) - failed} of {len(rows)} points succeeded -> {root}", file=sys.stderr)
-    return EXIT_SOLVE_FAILED if failed else 0
+    _print0(f"sweep: {len(rows)} of {len(rows)} points succeeded -> {root}", file=sys.stderr)
+    return 0
 
 
 def _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting):
@@ -264,8 +331,8 @@ def _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting):
             else:
                 _print0(f"sweep: {name} resumes from {partial}", file=sys.stderr)
                 return run_case(case, raw_point, args.case, final, extra=extra, resume_from=partial,
-                                overrides=args.set)
-    return run_case(case, raw_point, args.case, final, extra=extra)
+                                overrides=args.set, max_dofs=args.max_dofs)
+    return run_case(case, raw_point, args.case, final, extra=extra, max_dofs=args.max_dofs)
 
 
 def cmd_bench(args):
@@ -299,10 +366,66 @@ COMMANDS = {"run": cmd_run, "validate": cmd_validate, "schema": cmd_schema, "swe
             "stability": cmd_stability}
 
 
+EXIT_INTERNAL = 1
+AGREE_TIMEOUT_S = 20.0
+"""How long a rank that failed waits for the others before it ends them all (an error that reached
+only some ranks would otherwise leave the rest waiting in a collective forever)."""
+
+
+def _one_line(error):
+    return " ".join(str(error).split())
+
+
+def _finish_together(code, message, comm=MPI.COMM_WORLD):
+    """Every rank ends here. When all arrive (a non-blocking barrier, polled), rank 0 prints the first
+    message and all return the worst code; a rank left waiting ends the whole job (MPI_Abort), so an
+    error found on one rank never hangs the others."""
+    if comm.size == 1:
+        if message:
+            print(message, file=sys.stderr, flush=True)
+        return code
+    request = comm.Ibarrier()
+    deadline = time.monotonic() + AGREE_TIMEOUT_S
+    while not request.Test():
+        if code and time.monotonic() > deadline:  # (a rank that succeeded waits as long as the others work)
+            if message:
+                print(f"[rank {comm.rank}] {message}", file=sys.stderr, flush=True)
+            print(f"[rank {comm.rank}] fem-granular: the other ranks did not finish with this one; ending the job",
+                  file=sys.stderr, flush=True)
+            comm.Abort(code or EXIT_INTERNAL)
+        time.sleep(0.01)
+    outcomes = comm.allgather((code, message))
+    if comm.rank == 0:
+        shown = next((m for c, m in outcomes if m), None)
+        if shown:
+            print(shown, file=sys.stderr, flush=True)
+    return max(c for c, _ in outcomes)
+
+
+def _check_text(argv):
+    """Arguments that are not UTF-8 (bytes the shell passed through) are refused before any library sees them."""
+    for arg in argv:
+        try:
+            arg.encode("utf-8")
+        except UnicodeEncodeError:
+            raise CaseError(f"argument {arg.encode('utf-8', 'backslashreplace').decode()!r}: not UTF-8 text") from None
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
-    try:
-        return COMMANDS[args.command](args)
+    comm = MPI.COMM_WORLD
+    agree = comm.Dup() if comm.size > 1 else comm  # the final agreement's own communicator: it cannot match
+    try:                                           # a collective that another rank is still waiting in
+        _check_text(sys.argv[1:] if argv is None else argv)
+        code, message = COMMANDS[args.command](args), None
     except CaseError as error:
-        _print0(f"fem-granular: error: {error}", file=sys.stderr)
-        return EXIT_BAD_CASE
+        code, message = EXIT_BAD_CASE, f"fem-granular: error: {_one_line(error)}"
+    except KeyboardInterrupt:
+        code, message = EXIT_INTERRUPTED, "fem-granular: interrupted (SIGINT) before the run started; nothing kept"
+    except Exception:  # a bug: the traceback, and no rank left waiting for this one
+        traceback.print_exc()
+        sys.stderr.flush()
+        if comm.size > 1:
+            comm.Abort(EXIT_INTERNAL)
+        return EXIT_INTERNAL
+    return _finish_together(code, message, agree)

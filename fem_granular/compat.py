@@ -29,3 +29,12 @@ def gmsh_model_to_mesh(model, comm, rank, gdim):
     else:
         from dolfinx.io import gmshio as gmsh_io
     return tuple(gmsh_io.model_to_mesh(model, comm, rank, gdim=gdim)[:3])
+
+
+def petsc_option_used(name):
+    """Whether PETSc read option ``name`` (full name, without the dash) from its database; None where
+    petsc4py cannot tell (``Options.used`` is in petsc4py 3.25, not in Debian trixie's 3.22)."""
+    from petsc4py import PETSc
+
+    db = PETSc.Options()
+    return db.used(name) if hasattr(db, "used") else None

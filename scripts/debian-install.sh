@@ -16,7 +16,7 @@ set -euo pipefail
 # libopenblas0-serial: without it libblas.so.3 is the reference BLAS, and MUMPS's dense kernels
 # run ~2x slower; serial, so mpirun's ranks do not each start a thread pool.
 DEBIAN_PKGS="python3-dolfinx-real python3-gmsh python3-meshio python3-h5py python3-yaml python3-pytest
-python3-pytest-xdist python3-pydantic python3-scipy python3-matplotlib mpi-default-bin python3-pip python3-setuptools
+python3-pytest-xdist python3-hypothesis python3-pydantic python3-scipy python3-matplotlib mpi-default-bin python3-pip python3-setuptools
 libopenblas0-serial"
 
 usage() { awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; }

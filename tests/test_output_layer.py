@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fem_granular.output.profiles import LineProfile
-from fem_granular.output.run_dir import RunDirectory
+from fem_granular.output.run_dir import NonFiniteResult, RunDirectory
 
 
 @pytest.mark.parametrize("degree", [1, 2, 3])
@@ -28,10 +28,18 @@ def test_run_directory_appears_only_when_finished(tmp_path):
     run = RunDirectory(final)
     run.write_csv("a.csv", {"x": [1.0, 2.0], "y": [np.float64(0.5), 3]})
     assert not final.exists() and (tmp_path / "run.partial" / "a.csv").exists()
-    run.finish({"value": np.float64(1.5), "bad": float("nan")})
+    run.finish({"value": np.float64(1.5), "none": None})
     assert not (tmp_path / "run.partial").exists()
-    assert json.loads((final / "summary.json").read_text()) == {"value": 1.5, "bad": None}
+    assert json.loads((final / "summary.json").read_text()) == {"value": 1.5, "none": None}
     assert (final / "a.csv").read_text().splitlines() == ["x,y", "1.0,0.5", "2.0,3"]
+
+
+def test_a_non_finite_summary_is_a_failure_not_a_result(tmp_path):
+    final = tmp_path / "run"
+    run = RunDirectory(final)
+    with pytest.raises(NonFiniteResult, match="profile.1"):
+        run.finish({"value": 1.0, "profile": [0.0, np.float64("nan")]})
+    assert not final.exists() and not (run.staging / "summary.json").exists()
 
 
 def test_failed_run_keeps_the_previous_result(tmp_path):

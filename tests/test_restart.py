@@ -249,3 +249,27 @@ def test_points_match_by_position_under_round_off_and_reordering():
     assert np.array_equal(match_points(saved, wanted, 1e-9), order)
     stranger = np.vstack([wanted, [[5.0, 5.0]]])
     assert match_points(saved, stranger, 1e-9)[-1] == -1
+
+
+def test_a_restart_with_another_scene_says_so(vibrocell, cli):
+    result = cli(["run", CASES / "incline" / "single_first_order.yaml", "--restart", vibrocell / "cut.partial"])
+    assert result.returncode == 2, result.stderr
+    line = result.stderr.strip().splitlines()[-1]
+    assert "'vibrocell' run" in line and "'incline' case" in line and "differs" not in line
+
+
+def test_a_corrupt_newest_checkpoint_falls_back_to_the_older_one(vibrocell, cli):
+    """A damaged newest checkpoint (a disk that filled while it was written) is passed over, with a
+    warning naming it, and the run resumes from the older kept one: still equal to the full run."""
+    root = vibrocell
+    shutil.copytree(root / "cut.partial", root / "damaged.partial")
+    files = sorted((root / "damaged.partial" / "checkpoint").glob("step_*.npz"))
+    assert len(files) == 2
+    newest = files[-1]
+    newest.write_bytes(newest.read_bytes()[: newest.stat().st_size // 2])
+    result = cli(["run", COLUMN, *VIBRO, "--restart", root / "damaged.partial"])
+    assert result.returncode == 0, result.stderr
+    assert f"{newest.name} does not read" in result.stderr and f"older {files[0].name}" in result.stderr
+    after = _summary(root / "damaged")
+    assert after["restart"]["checkpoint"] == files[0].name
+    assert _rows(root / "full" / "history.csv") == _rows(root / "damaged" / "history.csv")

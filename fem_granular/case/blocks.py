@@ -1,8 +1,9 @@
 """Case-file blocks shared by every scene: solver, output and logging settings."""
 
+import typing
 from typing import Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 PetscValue = Union[bool, int, float, str, None]
 
@@ -20,10 +21,39 @@ def key(default, description, unit=None, symbol=None, **constraints):
     return Field(default, description=text, json_schema_extra=extra or None, **constraints)
 
 
-class Strict(BaseModel):
-    """Unknown keys are errors, values are validated on assignment too."""
+def _takes_bool(annotation):
+    """Whether a field's annotation admits a boolean (bool itself, a Literal of one, Any, a free dict)."""
+    if annotation is bool or annotation is typing.Any:
+        return True
+    origin = typing.get_origin(annotation)
+    if origin is Literal:
+        return any(isinstance(v, bool) for v in typing.get_args(annotation))
+    if origin in (dict, Union) or origin is getattr(__import__("types"), "UnionType", None):
+        return origin is dict or any(_takes_bool(a) for a in typing.get_args(annotation))
+    return False
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+def _no_bool(value, annotation, where=""):
+    """Refuse a boolean where a number (or a list of numbers) is expected: pydantic would read it as 0 or 1."""
+    if isinstance(value, bool) and not _takes_bool(annotation):
+        raise ValueError(f"{where}a boolean ({str(value).lower()}) where a number is expected")
+    if isinstance(value, list) and typing.get_origin(annotation) is list:
+        (item,) = typing.get_args(annotation) or (typing.Any,)
+        for i, v in enumerate(value):
+            _no_bool(v, item, f"item {i}: ")
+    return value
+
+
+class Strict(BaseModel):
+    """Unknown keys are errors, values are validated on assignment too; numbers are finite and never
+    booleans (YAML's true would otherwise be read as 1)."""
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _numbers_are_not_booleans(cls, value, info):
+        return _no_bool(value, cls.model_fields[info.field_name].annotation)
 
 
 class SolverBlock(Strict):

@@ -5,6 +5,7 @@ Every problem becomes one :class:`CaseError` naming the key, the value and what 
 
 import copy
 import importlib
+import re
 import typing
 from pathlib import Path
 
@@ -23,13 +24,62 @@ class CaseError(ValueError):
     """A bad case file or override (the CLI exits with code 2)."""
 
 
+MAX_CASE_BYTES = 1 << 20
+"""A case file is a page of settings; anything larger is refused before it is parsed."""
+MAX_NODES = 100_000
+"""Values (mappings, lists, scalars) a case may hold once YAML aliases are expanded."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, but a key given twice in one mapping is an error (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                hash(key)
+            except TypeError:
+                raise yaml.constructor.ConstructorError(None, None, f"a mapping key must be a scalar, got {key!r}",
+                                                        key_node.start_mark) from None
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} appears twice (first at line {seen[key].line + 1})", key_node.start_mark)
+            seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep)
+
+
+def _parse_yaml(text):
+    """YAML text -> data; duplicate keys, too many values and too deep nesting are YAMLErrors."""
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)
+    except RecursionError:
+        raise yaml.YAMLError("nested too deeply") from None
+    budget = [MAX_NODES]
+
+    def count(value, depth=0):
+        budget[0] -= 1
+        if budget[0] < 0 or depth > 50:
+            raise yaml.YAMLError(f"more than {MAX_NODES} values or deeper than 50 levels (YAML aliases included)")
+        if isinstance(value, dict):
+            for k, v in value.items():
+                count(k, depth + 1)
+                count(v, depth + 1)
+        elif isinstance(value, list):
+            for v in value:
+                count(v, depth + 1)
+
+    count(data)
+    return data
+
+
 def scene_models():
     """scene name -> its pydantic case model."""
     return {name: importlib.import_module(module).Case for name, module in SCENES.items()}
 
 
 def _model_of(scene):
-    if scene not in SCENES:
+    if not isinstance(scene, str) or scene not in SCENES:
         raise CaseError(f"scene = {scene!r}: unknown scene; allowed: {', '.join(sorted(SCENES))}")
     return importlib.import_module(SCENES[scene]).Case
 
@@ -55,10 +105,23 @@ def _leaf_paths(model, prefix=()):
             yield path
 
 
+def _block_paths(model, prefix=()):
+    for name, field in model.model_fields.items():
+        sub = _submodel(field.annotation)
+        if sub is not None:
+            yield prefix + (name,), sub
+            yield from _block_paths(sub, prefix + (name,))
+
+
 def resolve_key(scene, key):
     """A dotted path, or a bare key name that names exactly one leaf of the scene's schema."""
     model = _model_of(scene)
     paths = [".".join(p) for p in _leaf_paths(model)]
+    for block, sub in _block_paths(model):
+        bare_leaf = "." not in key and any(p.split(".")[-1] == key for p in paths)
+        if key in (".".join(block), block[-1]) and key not in paths and not bare_leaf:
+            inner = ", ".join(f"{'.'.join(block)}.{name}" for name in sub.model_fields)
+            raise CaseError(f"{key}: a block of settings, not a value; set one of its keys: {inner}")
     if "." in key:
         # a dotted path may also go inside free-form dicts (solver.petsc_options.snes_monitor)
         if key in paths or any(key.startswith(p + ".") for p in paths) or any(p.startswith(key + ".") for p in paths):
@@ -76,13 +139,13 @@ def _yaml_problem(error):
     """One line: what the YAML parser found, and where."""
     mark = getattr(error, "problem_mark", None)
     where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-    return f"{getattr(error, 'problem', None) or 'parse error'}{where}"
+    return f"{getattr(error, 'problem', None) or str(error) or 'parse error'}{where}"
 
 
 def parse_value(text):
     """--set values are YAML scalars or lists: 0.9, true, first_order, [1, 2]."""
     try:
-        return yaml.safe_load(text)
+        return _parse_yaml(text)
     except yaml.YAMLError as error:
         raise CaseError(f"value {text!r}: not valid YAML ({_yaml_problem(error)})") from None
 
@@ -104,6 +167,15 @@ def apply_override(raw, assignment):
         node = child
     node[path[-1]] = parse_value(text)
     return raw
+
+
+_FIELD = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_TYPE_TAGS = {"float", "int", "str", "bool", "none", "list", "dict"}
+
+
+def _field_loc(loc):
+    """The location without pydantic's union-member tags ('constrained-float', "literal['auto']")."""
+    return tuple(p for p in loc if isinstance(p, int) or (_FIELD.match(p) and p not in _TYPE_TAGS))
 
 
 def _describe(error, raw):
@@ -147,7 +219,14 @@ def validate_case(raw, source="case"):
     try:
         return model.model_validate(raw)
     except pydantic.ValidationError as error:
-        lines = [_describe(e, raw) for e in error.errors()]
+        grouped = {}  # one message per key: a union's alternatives joined by "or"
+        for e in error.errors():
+            grouped.setdefault(_field_loc(e["loc"]), []).append(e)
+        lines = []
+        for loc, errors in grouped.items():
+            first = _describe({**errors[0], "loc": loc}, raw)
+            others = [e["msg"].removeprefix("Value error, ") for e in errors[1:]]
+            lines.append(first + "".join(f", or {m[0].lower()}{m[1:]}" for m in others))
         more = f" (and {len(lines) - 1} more: {'; '.join(lines[1:])})" if len(lines) > 1 else ""
         raise CaseError(f"{source}: {lines[0]}{more}") from None
 
@@ -156,9 +235,19 @@ def load_case(path, overrides=()):
     """Read, override and validate a case file. Returns (case, raw dict as resolved)."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_CASE_BYTES + 1)  # (a device such as /dev/zero never ends)
     except OSError as error:
         raise CaseError(f"{path}: cannot read the case file ({error.strerror})") from None
+    if len(data) > MAX_CASE_BYTES:
+        raise CaseError(f"{path}: more than {MAX_CASE_BYTES} bytes; a case file is at most that")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        raise CaseError(f"{path}: not UTF-8 text (byte 0x{data[error.start]:02x} at offset {error.start}); save "
+                        "the case file as UTF-8") from None
+    try:
+        raw = _parse_yaml(text)
     except yaml.YAMLError as error:
         raise CaseError(f"{path}: not valid YAML ({_yaml_problem(error)})") from None
     if not isinstance(raw, dict):

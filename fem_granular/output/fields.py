@@ -2,9 +2,12 @@
 
 import time
 
+import numpy as np
 from dolfinx import fem, io
+from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
+from fem_granular.output.run_dir import NonFiniteResult
 
 
 class FieldWriter:
@@ -33,9 +36,18 @@ class FieldWriter:
             self.targets.append((target, fem.Expression(expr, interpolation_points(space.element))))
 
     def write(self, t=0.0):
+        """Write every field at ``t``; a field with NaN or infinity anywhere raises
+        :class:`NonFiniteResult` on every rank before anything of this time is written."""
         t0 = time.perf_counter()
         for target, expression in self.targets:
             target.interpolate(expression)
+        local = np.array([np.isfinite(target.x.array).all() for target, _ in self.targets], dtype=np.int32)
+        finite = np.empty_like(local)
+        self.mesh.comm.Allreduce(local, finite, op=MPI.MIN)
+        bad = [target.name for (target, _), ok in zip(self.targets, finite) if not ok]
+        if bad:
+            raise NonFiniteResult(f"fields.xdmf at t = {t:g}: {', '.join(bad)} not finite")
+        for target, _ in self.targets:
             self.file.write_function(target, t)
         self.write_s += time.perf_counter() - t0
 

@@ -16,9 +16,9 @@ XDMF frames are stored the same way, one file per frame (``checkpoint/frames/``,
 a restarted run rewrites ``fields.xdmf`` whole: the finished folder holds one series, as if it had
 never stopped.
 
-SIGINT and SIGTERM only set a flag while the stepper runs; after each accepted step all ranks
-agree on it (one reduction), a checkpoint is written and :class:`RunInterrupted` ends the run. The
-first signal puts the default handlers back, so a second one kills the process at once.
+SIGINT and SIGTERM only set a flag (``solve.stop``); after each accepted step all ranks agree on
+it (one reduction), a checkpoint is written and :class:`RunInterrupted` ends the run. The first
+signal puts the default handlers back, so a second one kills the process at once.
 """
 
 import itertools
@@ -26,8 +26,7 @@ import json
 import logging
 import os
 import re
-import signal
-import threading
+import sys
 import time
 import zipfile
 from pathlib import Path
@@ -37,12 +36,12 @@ from mpi4py import MPI
 
 from fem_granular.case import CaseError
 from fem_granular.case.blocks import RESULT_NEUTRAL
+from fem_granular.solve.stop import SIGNALS
 
 log = logging.getLogger(__name__)
 
 FORMAT = 1
 _NAME = re.compile(r"^step_(\d+)\.npz$")
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 class CheckpointError(CaseError):
@@ -177,36 +176,6 @@ class FunctionStore:
             f.x.scatter_forward()
 
 
-# ---- the stop flag ---------------------------------------------------------------------------
-
-class StopSignals:
-    """While active: SIGINT/SIGTERM set ``received``; the first one restores the default handlers,
-    so a second signal ends the process at once (even inside PETSc)."""
-
-    def __init__(self, comm):
-        self.comm = comm
-        self.received = None
-        self._previous = {}
-
-    def _handle(self, signum, frame):
-        self.received = signal.Signals(signum).name
-        for sig in STOP_SIGNALS:
-            signal.signal(sig, signal.SIG_DFL)
-        if self.comm.rank == 0:
-            os.write(2, f"\nfem-granular: {self.received} received: finishing this step and writing a checkpoint "
-                        "(send it again to abort at once)\n".encode())
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            self._previous = {sig: signal.signal(sig, self._handle) for sig in STOP_SIGNALS}
-        return self
-
-    def __exit__(self, *exc):
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        self._previous = {}
-
-
 # ---- the checkpointer ------------------------------------------------------------------------
 
 def _split(values, prefix):
@@ -289,22 +258,51 @@ def restart_folder(folder, what="run"):
     return source.resolve()
 
 
+def latest_readable(run_folder):
+    """(path, metadata, [unreadable newer checkpoints and why]) of the newest checkpoint that reads
+    whole (every array, not only the metadata); (None, None, skipped) when none does."""
+    skipped = []
+    for path in reversed(checkpoints_in(run_folder)):
+        try:
+            meta = read_meta(path)
+            with np.load(path, allow_pickle=False) as data:
+                for name in data.files:
+                    data[name]  # reads and checks the CRC of every member
+        except (CheckpointError, OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as error:
+            skipped.append((path, str(error).split(": ", 1)[-1]))
+            continue
+        return path, meta, skipped
+    return None, None, skipped
+
+
 def restart_source(folder):
-    """The run folder ``--restart`` names (:func:`restart_folder`) and its latest checkpoint;
-    raises CheckpointError naming what is missing."""
+    """The run folder ``--restart`` names (:func:`restart_folder`), its newest readable checkpoint
+    and its metadata; raises CheckpointError naming what is missing. A newer checkpoint that does not
+    read (a disk full, a damaged file) is passed over with a warning naming it."""
     source = restart_folder(folder)
-    files = checkpoints_in(source)
-    if not files:
+    if not checkpoints_in(source):
         raise CheckpointError(f"--restart {folder}: {source} has no checkpoint (no checkpoint/step_*.npz): the run "
                               "stopped before its first checkpoint, or its scene has no time loop")
-    return source, files[-1]
+    path, meta, skipped = latest_readable(source)
+    if path is None:
+        shown = "; ".join(f"{p.name}: {why}" for p, why in skipped)
+        raise CheckpointError(f"--restart {folder}: no checkpoint in {source} reads whole ({shown})")
+    for bad, why in skipped:
+        log.warning("restart: %s does not read (%s); resuming from the older %s", bad.name, why, path.name)
+        if MPI.COMM_WORLD.rank == 0:
+            print(f"fem-granular: warning: checkpoint {bad.name} does not read ({why}); resuming from the older "
+                  f"{path.name}", file=sys.stderr, flush=True)
+    return source, path, meta
 
 
 def check_restart(folder, case):
     """Refuse (CheckpointError) a restart whose case differs from the checkpoint's in what matters.
     Returns (run folder, checkpoint file, its metadata)."""
-    source, path = restart_source(folder)
-    meta = read_meta(path)
+    source, path, meta = restart_source(folder)
+    saved_scene = (meta.get("case") or {}).get("scene")
+    if saved_scene != case.scene:
+        raise CheckpointError(f"--restart {folder}: the checkpoint is of a '{saved_scene}' run, this case is a "
+                              f"'{case.scene}' case; restart with the case the run was started with")
     if meta.get("format") != FORMAT:
         raise CheckpointError(f"--restart {folder}: {path.name} has checkpoint format {meta.get('format')}, this "
                               f"version reads {FORMAT}")
@@ -339,7 +337,7 @@ class Checkpointer:
         self.functions = {}
         self.parts = {}
         self.stepper = None
-        self.signals = StopSignals(comm)
+        self.signals = SIGNALS
         self.segment_start = time.perf_counter()
         self.last_save = (0, time.perf_counter())
         self.segment_steps = 0
@@ -398,7 +396,6 @@ class Checkpointer:
 
     def watch(self):
         """Context manager of the stepper's loop: the stop signals set a flag inside it."""
-        self.signals.received = None
         self.segment_steps = 0
         return self.signals
 
@@ -456,10 +453,9 @@ class Checkpointer:
     # ---- reading ----
     def restore(self):
         """Load the latest checkpoint of the folder into the stepper, the Functions and the parts."""
-        files = checkpoints_in(self.run_folder)
-        if not files:
-            raise CheckpointError(f"checkpoint: none in {self.folder}")
-        path = files[-1]
+        path, _, _ = latest_readable(self.run_folder)  # the one check_restart chose and warned about
+        if path is None:
+            raise CheckpointError(f"checkpoint: none that reads in {self.folder}")
         with np.load(path, allow_pickle=False) as data:
             arrays = dict(data)
         meta = json.loads(str(arrays.pop("meta")))

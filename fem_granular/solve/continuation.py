@@ -1,6 +1,7 @@
 """Parameter continuation: march a parameter from an easy value to its target, halving on failure."""
 
 import logging
+import math
 
 from fem_granular.solve.snes import SolveError
 
@@ -20,6 +21,8 @@ def march(solve, set_value, start, target, steps=1, min_fraction=1e-3, save=None
     (target - start) / steps; a failed step is halved, a good one doubles back up to the first
     step; below ``min_fraction`` of the whole range it raises :class:`ContinuationError`.
     """
+    if not (math.isfinite(start) and math.isfinite(target)):
+        raise ValueError(f"continuation in {name}: from {start} to {target}: both ends must be finite")
     span = target - start
     full_step = span / max(steps, 1)
     step = full_step

@@ -13,7 +13,12 @@ import dolfinx.fem.petsc
 import numpy as np
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 from petsc4py import PETSc
+
+from fem_granular.case import CaseError
+from fem_granular.compat import petsc_option_used
+from fem_granular.solve import stop
 
 log = logging.getLogger(__name__)
 
@@ -23,6 +28,7 @@ _REASONS = {
     if name.isupper() or name.startswith(("CONVERGED", "DIVERGED"))
 }
 _prefix_counter = itertools.count()
+_live = weakref.WeakSet()  # every NonlinearSolver, so a failed run can take all its options out of PETSc
 # PETSc events that split the linear solve, read as differences around each SNES solve (PETSc's
 # default log is switched on): PCSetUp (the LU analysis and factorisation; SNES calls it outside
 # KSPSolve) and KSPSolve (the triangular solves, or the Krylov iterations).
@@ -48,8 +54,39 @@ def default_petsc_options():
     }
 
 
+def _petsc_message(error):
+    """The last line of a PETSc error (what it could not do), or its code."""
+    lines = [line.split("] ", 1)[-1].strip() for line in str(error).splitlines() if line.strip()]
+    return lines[-1] if len(lines) > 1 else f"PETSc error code {getattr(error, 'ierr', '?')}"
+
+
 def reason_name(reason):
     return _REASONS.get(reason, str(reason))
+
+
+def check_petsc_options(petsc_options):
+    """Refuse (CaseError) options that PETSc cannot take, before any run: an unknown type name, a value
+    it cannot parse. They are set on a throwaway SNES (this rank only) and read as a solver would.
+    Options read only later (MUMPS's, a sub-solver's) are checked at the first solve."""
+    if not petsc_options:
+        return
+    prefix = f"fg_check{next(_prefix_counter)}_"
+    db = PETSc.Options()
+    merged = {**default_petsc_options(), **petsc_options}
+    for key, value in merged.items():
+        db[prefix + key] = value
+    snes = PETSc.SNES().create(MPI.COMM_SELF)
+    try:
+        snes.setOptionsPrefix(prefix)
+        snes.setFromOptions()
+        snes.getKSP().setFromOptions()
+    except PETSc.Error as error:
+        raise CaseError(f"solver.petsc_options: PETSc refused them ({_petsc_message(error)}); given: "
+                        + ", ".join(f"{k}={v!r}" for k, v in petsc_options.items())) from None
+    finally:
+        for key in merged:
+            db.delValue(prefix + key)
+        snes.destroy()
 
 
 class SolveError(RuntimeError):
@@ -107,15 +144,25 @@ class NonlinearSolver:
         self.x_start = w.x.petsc_vec.duplicate()
         self.residuals = []
         self.iterations_total = 0
+        self.interruptible = True  # a stop signal ends the solve at its next iteration (off inside time steps)
+        self._interrupted = None
         self.prefix = f"{name}{next(_prefix_counter)}_"
         self.options = default_petsc_options()
         self.options.update(petsc_options or {})
+        self._user_options = list(petsc_options or {})  # checked once, after the first solve has read them
 
+        _live.add(self)
         snes = PETSc.SNES().create(self.comm)
         snes.setOptionsPrefix(self.prefix)
         self._publish_options()
-        snes.setFromOptions()
-        snes.getKSP().setFromOptions()
+        try:
+            snes.setFromOptions()
+            snes.getKSP().setFromOptions()
+        except PETSc.Error as error:  # an unknown type name, a value PETSc cannot parse: a bad case value
+            for solver in list(_live):
+                solver._forget_options()
+            raise CaseError(f"solver.petsc_options: PETSc refused them ({_petsc_message(error)}); given: "
+                            + ", ".join(f"{k}={v!r}" for k, v in (petsc_options or {}).items())) from None
         # the SNES keeps its callbacks where Python's gc cannot see them: bound methods would make
         # solver -> SNES -> callback -> solver a cycle that is never freed (nor its MUMPS instance,
         # matrix and mesh communicators: a map of ~150 solves ran out of them), so call through a weakref
@@ -134,6 +181,17 @@ class NonlinearSolver:
             db[self.prefix + key] = value
         self._options_pending = True
 
+    def _check_user_options(self):
+        """A case's PETSc option that PETSc never read (misspelt, or for another solver type) is an error."""
+        unused = [key for key in self._user_options if petsc_option_used(self.prefix + key) is False]
+        self._user_options = []
+        if unused:
+            for solver in list(_live):  # the run ends: no solver's options may stay behind ("options left")
+                solver._forget_options()
+            raise CaseError(f"solver.petsc_options: PETSc never read {', '.join(unused)} (misspelt, or not an "
+                            f"option of this solver: {self.options.get('snes_type')}, {self.options.get('ksp_type')}"
+                            f", {self.options.get('pc_type')})")
+
     def _forget_options(self):
         if self._options_pending:
             db = PETSc.Options()
@@ -144,6 +202,10 @@ class NonlinearSolver:
     def _monitor(self, snes, iteration, fnorm):
         self.residuals.append(fnorm)
         log.debug("%s Newton %d: |F| = %.3e", self.prefix, iteration, fnorm)
+        if self.interruptible and self._interrupted is None:
+            self._interrupted = stop.pending(self.comm)  # collective, as the monitor is
+            if self._interrupted is not None:
+                snes.setTolerances(max_it=iteration)  # the convergence test then ends this solve
 
     def _assemble_residual(self, snes, x, b):
         t0 = time.perf_counter()
@@ -201,6 +263,8 @@ class NonlinearSolver:
         self.w.x.petsc_vec.copy(self.x)
         self.w.x.petsc_vec.copy(self.x_start)
         t0, events0 = time.perf_counter(), _event_times()
+        max_it = self.snes.getTolerances()[3]
+        self._interrupted = None
         try:
             self.snes.solve(None, self.x)
         except PETSc.Error as error:
@@ -213,8 +277,17 @@ class NonlinearSolver:
             self.w.x.scatter_forward()
             raise SolveError(self.prefix, self.snes.getConvergedReason(), self.residuals, context,
                              detail=f"PETSc error {error.ierr} in the linear solve{reset}") from None
+        if self._user_options:
+            self._check_user_options()
         self._forget_options()
         self._account(t0, events0)
+        if self._interrupted is not None:
+            self.snes.setTolerances(max_it=max_it)
+            self.x_start.copy(self.w.x.petsc_vec)
+            self.w.x.scatter_forward()
+            where = ", ".join(f"{k}={v}" for k, v in (context or {}).items())
+            raise stop.SolveInterrupted(self._interrupted, f"nonlinear solve '{self.prefix}'"
+                                        + (f" at {where}" if where else ""))
         reason = self.snes.getConvergedReason()
         iterations = self.snes.getIterationNumber()
         finite = bool(np.isfinite(self.x.norm()))

@@ -13,6 +13,7 @@ from typing import Callable, Optional
 import ufl
 from dolfinx import fem
 
+from fem_granular.solve import stop
 from fem_granular.solve.snes import SolveError
 
 log = logging.getLogger(__name__)
@@ -146,12 +147,18 @@ class TimeStepper:
     def run(self):
         if self.finished_by == "on_step":
             return self.t  # restored from a run that its own stop condition ended
-        if self.checkpoint is None:
-            return self._march()
-        with self.checkpoint.watch():
-            self._march()
-            self.checkpoint.save("end")
-        return self.t
+        interruptible, self.solver.interruptible = self.solver.interruptible, False  # a step is finished first
+        try:
+            if self.checkpoint is None:
+                with stop.SIGNALS:
+                    self._march()
+                return self.t
+            with self.checkpoint.watch():
+                self._march()
+                self.checkpoint.save("end")
+            return self.t
+        finally:
+            self.solver.interruptible = interruptible
 
     def _march(self):
         dt = self.dt_next
@@ -187,6 +194,8 @@ class TimeStepper:
             dt = self.dt_next = self.control.next(dt, iterations)
             if self.checkpoint is not None:
                 self.checkpoint.after_step()
+            else:
+                stop.check(self.solver.comm, f"time step {self.step} (t = {self.t:.6g}; no checkpoint kept)")
         else:
             self.finished_by = "max_steps" if self.step >= self.max_steps else "t_end"
         return self.t
@@ -219,8 +228,9 @@ def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, grow
     saved = solver.snes.getTolerances()
     solver.snes.setTolerances(rtol=inner_rtol, atol=0.1 * tol)
     try:
-        return _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step,
-                                 context_name)
+        with stop.SIGNALS:
+            return _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step,
+                                     context_name)
     finally:
         solver.snes.setTolerances(*saved)
 
@@ -228,7 +238,10 @@ def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, grow
 def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step, context_name):
     r = residual_norm()
     dt, steps, iterations, rejected = dt0, 0, 0, 0
-    while r > tol:
+    while not r <= tol:  # (a NaN residual is not below the tolerance either)
+        if not math.isfinite(r):
+            raise SteppingError(f"{context_name}: the steady residual is {r} after {steps} steps (dt = {dt:.3g}): "
+                                "the state is not finite")
         if steps >= max_steps:
             raise SteppingError(f"{context_name}: steady residual {r:.3e} still above {tol:.1e} after {steps} steps "
                                 f"(dt = {dt:.3g}, {iterations} Newton iterations)")
@@ -246,6 +259,7 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
             continue
         history.store()
         steps += 1
+        stop.check(solver.comm, f"{context_name} step {steps} (steady residual {r:.3e}; no state is kept)")
         r_new = residual_norm()
         factor = min(max(r / max(r_new, 1e-300), growth[0]), growth[1])
         dt = min(dt * factor, dt_max)

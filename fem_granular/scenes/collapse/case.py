@@ -223,6 +223,9 @@ class Case(Strict):
                 "(Barker et al. 2015): results would depend on the grid without converging; use law: barker_gray")
         if self.time.dt_max < self.time.dt:
             raise ValueError(f"time.dt_max = {self.time.dt_max} must be >= time.dt = {self.time.dt}")
+        if self.time.dt_min > self.time.dt:
+            raise ValueError(f"time.dt_min = {self.time.dt_min} must be <= time.dt = {self.time.dt} (and so <= "
+                             f"time.dt_max = {self.time.dt_max})")
         return self
 
     def box(self):

@@ -4,9 +4,13 @@ Facet tags: AXIS (r = 0), BASE (z = 0), WALL (r = W), TOP (z = Z). Built on rank
 by dolfinx. ``meshes/collapse_domain.py`` writes the same mesh to a .msh file for inspection.
 """
 
+import logging
+
 from mpi4py import MPI
 
 from fem_granular.compat import gmsh_model_to_mesh
+
+log = logging.getLogger(__name__)
 
 AXIS, BASE, WALL, TOP = 1, 2, 3, 4
 
@@ -71,6 +75,15 @@ def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column
                   comm=MPI.COMM_WORLD):
     """(mesh, facet_tags) of the collapse box."""
     import gmsh
+
+    from fem_granular.case.size import describe_size, lu_bytes
+    from fem_granular.scenes.collapse.size import dofs_of_cells, estimate_cells
+
+    cells = estimate_cells(width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance)
+    dofs = dofs_of_cells(cells)
+    log.info("building mesh: %s (gmsh, %.3g x %.3g r0, h = %.3g to %.3g)",
+             describe_size({"cells": cells, "dofs": dofs, "bytes": lu_bytes(dofs, "collapse", comm.size)}),
+             width, height, h_fine, max(h_far or h_coarse, h_coarse))
 
     initialised = gmsh.isInitialized()
     if not initialised:

@@ -21,22 +21,13 @@ from fem_granular.scenes.collapse.levelset import ConservativeLevelSet
 from fem_granular.scenes.collapse.markers import MarkerInterface, barycentric
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
 from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertial_number, pressure_floor, stop_friction
+from fem_granular.scenes.collapse.size import mesh_sizes
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
 
 # Collapse defaults under the case's own options: a transient residual reaches 1e-12 only by luck, and
 # rtol 1e-6 moves the a = 8 runout by 1e-6 and its height by 1e-4 of 1e-8's, with 15 % fewer Newton iterations.
 SOLVER_DEFAULTS = {"snes_rtol": 1e-6, "snes_atol": 1e-10, "snes_stol": 1e-12, "snes_max_it": 25}
-
-
-def mesh_sizes(case):
-    """Keyword arguments of mesh.build_gmsh_model / collapse_mesh for a case."""
-    width, height, band = case.box()
-    h = case.mesh.h_over_d * case.physics.d_star
-    h_coarse = h * case.mesh.coarse_factor
-    return {"width": width, "height": height, "h_fine": h, "h_coarse": h_coarse,
-            "h_column": min(h * case.mesh.column_factor, h_coarse), "column_height": case.physics.aspect_ratio,
-            "band": band, "h_far": h * case.mesh.far_factor, "far_distance": case.mesh.far_distance}
 
 
 def rheology_values(case):

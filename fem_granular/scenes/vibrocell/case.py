@@ -5,9 +5,9 @@ Theta / (g d) (per unit mass), solid density rho_p = 1 (so the bulk density is p
 """
 
 import math
-from typing import ClassVar, Literal, Union
+from typing import Annotated, ClassVar, Literal, Union
 
-from pydantic import model_validator
+from pydantic import Field, model_validator
 
 from fem_granular.case.blocks import RESULT_NEUTRAL, CheckpointBlock, OutputBlock, SolverBlock, Strict, key
 
@@ -112,7 +112,7 @@ class Transient(Strict):
 class Initial(Strict):
     """Initial state: an isothermal atmosphere of the right mass at rest."""
 
-    Theta: Union[float, Literal["auto"]] = key(
+    Theta: Union[Annotated[float, Field(gt=0)], Literal["auto"]] = key(
         "auto", "initial temperature; auto: the near-elastic estimate (sqrt 2/3) V*^2 / ((1 - e^2) Phi), "
         "kept in [1, 1000]", "g d")
 

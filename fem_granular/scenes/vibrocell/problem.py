@@ -2,6 +2,7 @@
 the logarithms of phi, Theta or the fields themselves (``numerics``), parameters as Constants,
 no-slip conditions, the time history and the SNES solver."""
 
+import logging
 import math
 from types import SimpleNamespace
 
@@ -11,15 +12,24 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
+from fem_granular.case.size import describe_size, lu_bytes
 from fem_granular.scenes.vibrocell.closures import CLOSURES
 from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, TOP, State, base_flux, physical, residual
+from fem_granular.scenes.vibrocell.size import estimate_size
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
+
+log = logging.getLogger(__name__)
 
 
 def cell_mesh(case, comm=MPI.COMM_WORLD):
     """1D column [0, H] or 2D cell [0, W] x [0, H] (quadrilaterals), graded toward the base."""
     H, W, m = case.cell.height, case.cell.width, case.mesh
+    size = estimate_size(case)
+    size["bytes"] = lu_bytes(size["dofs"], "vibrocell", comm.size)
+    # 1D columns are instantaneous (and every 2D cell builds one first): only 2D grids say so at INFO
+    log.log(logging.INFO if case.dimension == 2 else logging.DEBUG, "building mesh: %s (%s)", describe_size(size),
+            f"{m.cells_x} x {m.cells_y} quadrilaterals" if case.dimension == 2 else f"{m.cells_y} intervals")
     if case.dimension == 1:
         msh = mesh.create_interval(comm, m.cells_y, [0.0, H])
     else:
