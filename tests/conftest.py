@@ -31,6 +31,20 @@ def _mpirun_prefix(ranks):
     return [launcher, *extra, "-n", str(ranks)]
 
 
+def without_launcher_report(stderr):
+    """stderr less the launcher's own framed report: Open MPI's prterun prints a block between lines of
+    dashes ("prterun detected that one or more processes exited with non-zero status ...") whenever a
+    rank exits non-zero. It is mpirun's, not the program's, so a count of the program's lines skips it."""
+    kept, inside = [], False
+    for line in stderr.splitlines(keepends=True):
+        if set(line.strip()) == {"-"} and len(line.strip()) > 20:
+            inside = not inside
+            continue
+        if not inside:
+            kept.append(line)
+    return "".join(kept)
+
+
 @pytest.fixture(autouse=True)
 def _free_meshes():
     """Collect each test's reference cycles: every dolfinx mesh holds a few MPI communicators, and

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import CASES, ROOT, _mpirun_prefix
+from conftest import CASES, ROOT, _mpirun_prefix, without_launcher_report
 
 from fem_granular.case import CaseError, load_case
 from fem_granular.cli import point_name
@@ -32,7 +32,7 @@ def _tree(folder):
 def _one_line_refusal(result, *words):
     assert result.returncode == 2, result.stderr
     assert "Traceback" not in result.stderr + result.stdout, result.stderr
-    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    lines = [line for line in without_launcher_report(result.stderr).splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("fem-granular: error:"), result.stderr
     for word in words:
         assert word in lines[0], (word, lines[0])
@@ -227,6 +227,27 @@ def test_a_signal_during_pseudo_time_exits_4(tmp_path, sig):
     assert "Traceback" not in stderr and "Caught signal" not in stderr and "SNES reason" not in stderr
     assert "no resumable state" in stderr
     assert "Interrupted" in (tmp_path / "run.partial" / "INCOMPLETE.txt").read_text() and not out.exists()
+
+
+# ---- 8. problem size ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("case, overrides, key", [
+    (COLLAPSE, ["mesh.width=1e4"], "mesh.width = 10000"),
+    (CASES / "vibrocell" / "walls_V3_gd.yaml", ["mesh.cells_x=2000", "mesh.cells_y=100000"], "mesh.cells_y = 100000"),
+])
+def test_a_problem_too_large_is_refused_before_any_mesh(tmp_path, cli, case, overrides, key):
+    out = tmp_path / "r"
+    start = time.monotonic()
+    result = cli(["run", case, *[part for o in overrides for part in ("--set", o)], "-o", out], timeout=PROMPT_S)
+    _one_line_refusal(result, key, "dofs", "memory")
+    assert time.monotonic() - start < 60 and not out.exists() and not (tmp_path / "r.partial").exists()
+
+
+def test_max_dofs_is_the_users_to_set(tmp_path, cli):
+    out = tmp_path / "r"
+    _one_line_refusal(cli(["run", INCLINE, "--max-dofs", "100", "-o", out]), "--max-dofs")
+    result = cli(["run", INCLINE, "--max-dofs", "100000", "-o", out])
+    assert result.returncode == 0, result.stderr
 
 
 # ---- 9. validation gaps ------------------------------------------------------------------------

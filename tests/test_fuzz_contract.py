@@ -5,17 +5,20 @@ starting "fem-granular: error:" and nothing written (neither DIR nor DIR.partial
 non-finite/inadmissible result: DIR.partial with FAILED.txt, never a DIR that looks complete; never a
 traceback, never a hang, never a file touched outside the output folder.
 
-Every example runs the CLI as a subprocess in a fresh directory (its cwd) holding the case file and a
-sentinel folder; the directory tree (names, sizes, mtimes) is compared before and after. Most examples
-go through ``validate`` (no solve); ``run`` gets the values that must be refused before any work, and
-the incline (1-3 s a solve) a few runs that really solve. A timeout is a hang. Every subprocess runs
-under an address-space limit so that a case wrongly accepted cannot exhaust the machine's memory.
+Every example runs the CLI in a fresh directory (its cwd) holding the case file and a sentinel folder;
+the directory tree (names, sizes, mtimes) is compared before and after. Most examples go through
+``validate`` (no solve), called in this process (``cli.main``, its stdout and stderr captured);
+``run`` gets the values that must be refused before any work, and the incline (1-3 s a solve) a few
+runs that really solve, each as a subprocess: a timeout is a hang, and every subprocess runs under
+an address-space limit so that a case wrongly accepted cannot exhaust the machine's memory.
 """
 
 # The dolfinx wheel needs libmpi loaded by mpi4py before dolfinx or petsc4py is imported.
 from mpi4py import MPI  # noqa: F401
 
+import contextlib
 import functools
+import io
 import json
 import math
 import os
@@ -36,7 +39,7 @@ from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel
 
-from conftest import CASES, ROOT, _mpirun_prefix
+from conftest import CASES, ROOT, _mpirun_prefix, without_launcher_report
 
 from fem_granular.case import scene_models
 from fem_granular.case.loader import _submodel
@@ -272,14 +275,18 @@ class Sandbox:
         return tree
 
     def cli(self, args, timeout, ranks=1, memory=MEMORY_LIMIT):
-        """(returncode, stdout, stderr); a timeout fails as a hang (the process group is killed)."""
+        """(returncode, stdout, stderr); a timeout fails as a hang (the process group is killed).
+        ``validate`` runs in this process (it never solves: 10 ms an example instead of an interpreter's
+        start), everything else as a subprocess of its own."""
+        self.command = f"(cd {self.dir.name} && {_display(['fem-granular', *args])})" + (
+            f" under mpirun -n {ranks}" if ranks > 1 else "")
+        if args[0] == "validate" and ranks == 1 and not any(str(a).startswith("/dev/") for a in args):
+            return self._in_process([os.fsdecode(a) for a in args])
         env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
         env.pop("PYTHONWARNINGS", None)
         command = [sys.executable, "-m", "fem_granular", *args]
         if ranks > 1:
             command = [*_launcher(ranks), *command]
-        self.command = f"(cd {self.dir.name} && {_display(['fem-granular', *args])})" + (
-            f" under mpirun -n {ranks}" if ranks > 1 else "")
         proc = subprocess.Popen(command, cwd=self.dir, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_limit_memory(memory))
         try:
@@ -288,7 +295,26 @@ class Sandbox:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.communicate()
             raise AssertionError(f"HANG: {self.command} did not end within {timeout} s") from None
-        self.result = (proc.returncode, out.decode(errors="replace"), err.decode(errors="replace"))
+        err = err.decode(errors="replace")
+        err = without_launcher_report(err) if ranks > 1 else err
+        self.result = (proc.returncode, out.decode(errors="replace"), err)
+        return self.result
+
+    def _in_process(self, args):
+        from fem_granular import cli
+
+        out, err = io.StringIO(), io.StringIO()
+        here = os.getcwd()
+        os.chdir(self.dir)
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                try:
+                    code = cli.main(args)
+                except SystemExit as stop:  # argparse's own errors
+                    code = stop.code if isinstance(stop.code, int) else 2
+        finally:
+            os.chdir(here)
+        self.result = (code, out.getvalue(), err.getvalue())
         return self.result
 
     def cleanup(self):
@@ -478,7 +504,7 @@ def file_example(draw, scenes=SCENES):
 # validate: cheap, most of the examples
 
 
-@fuzz_settings(50)
+@fuzz_settings(200)
 @given(example=leaf_example(), via_set=st.booleans())
 def test_validate_fuzzed_leaf_values(tmp_path, example, via_set):
     """One leaf of a bundled case set to junk, through --set or in the file: exit 0 or 2 (never a
@@ -498,7 +524,7 @@ def _validate_with(tmp_path, scene, path, text, via_set, must, why):
     run_in_box(tmp_path, args, command="validate", content=content, must_refuse=must, why=why)
 
 
-@fuzz_settings(30)
+@fuzz_settings(80)
 @given(example=file_example())
 def test_validate_damaged_files(tmp_path, example):
     """Empty, non-mapping, non-UTF-8, duplicate-key, deeply nested, multi-document files: exit 2, one line."""
@@ -506,22 +532,7 @@ def test_validate_damaged_files(tmp_path, example):
     run_in_box(tmp_path, ["case.yaml"], command="validate", content=data, must_refuse=must, why=label)
 
 
-@pytest.mark.slow
-@fuzz_settings(120)
-@given(example=leaf_example(), via_set=st.booleans())
-def test_validate_fuzzed_leaf_values_more(tmp_path, example, via_set):
-    """The same property on more examples (other examples: derandomize seeds by the test's name)."""
-    test_validate_fuzzed_leaf_values.hypothesis.inner_test(tmp_path, example, via_set)
-
-
-@pytest.mark.slow
 @fuzz_settings(60)
-@given(example=file_example())
-def test_validate_damaged_files_more(tmp_path, example):
-    test_validate_damaged_files.hypothesis.inner_test(tmp_path, example)
-
-
-@fuzz_settings(20)
 @given(example=unknown_key_example(), via_set=st.booleans(), value=st.sampled_from(["1", "x", "[1]", "{}", "~"]))
 def test_validate_unknown_keys(tmp_path, example, via_set, value):
     """A key the schema does not have, in any block (unicode too): exit 2 with one line."""
