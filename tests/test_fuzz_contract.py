@@ -281,7 +281,7 @@ class Sandbox:
         self.command = f"(cd {self.dir.name} && {_display(['fem-granular', *args])})" + (
             f" under mpirun -n {ranks}" if ranks > 1 else "")
         if args[0] == "validate" and ranks == 1 and not any(str(a).startswith("/dev/") for a in args):
-            return self._in_process([os.fsdecode(a) for a in args])
+            return self._in_process([os.fsdecode(a) for a in args], timeout)
         env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
         env.pop("PYTHONWARNINGS", None)
         command = [sys.executable, "-m", "fem_granular", *args]
@@ -300,12 +300,18 @@ class Sandbox:
         self.result = (proc.returncode, out.decode(errors="replace"), err)
         return self.result
 
-    def _in_process(self, args):
+    def _in_process(self, args, timeout):
+        """``cli.main(args)`` here, its output captured; SIGALRM after ``timeout`` s fails it as a hang."""
         from fem_granular import cli
+
+        def hang(signum, frame):
+            raise AssertionError(f"HANG: {self.command} did not end within {timeout} s")
 
         out, err = io.StringIO(), io.StringIO()
         here = os.getcwd()
         os.chdir(self.dir)
+        previous = signal.signal(signal.SIGALRM, hang)
+        signal.alarm(timeout)
         try:
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
                 try:
@@ -313,6 +319,8 @@ class Sandbox:
                 except SystemExit as stop:  # argparse's own errors
                     code = stop.code if isinstance(stop.code, int) else 2
         finally:
+            signal.alarm(0)
+            signal.signal(signal.SIGALRM, previous)
             os.chdir(here)
         self.result = (code, out.getvalue(), err.getvalue())
         return self.result

@@ -153,7 +153,7 @@ class RunDirectory:
         final = self.final
         label = f"output folder {final}"
         for path in (Path.cwd().resolve(), *protect):
-            if _inside(path, final.resolve() if final.exists() else final):
+            if _inside(path, final.resolve()):
                 what = "the current directory" if path == Path.cwd().resolve() else str(path)
                 raise OutputPathError(f"{label}: it holds {what}, which replacing it would delete; choose a folder "
                                       "of its own (e.g. --output results/NAME)")
