@@ -6,6 +6,7 @@ from mpi4py import MPI  # noqa: F401
 import gc
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -31,16 +32,20 @@ def _mpirun_prefix(ranks):
     return [launcher, *extra, "-n", str(ranks)]
 
 
+_RUNTIME_LINE = re.compile(r"^\[[\w.-]+:\d+\] ")  # Open MPI's runtime: "[host:pid] PMIX ERROR: ..."
+
+
 def without_launcher_report(stderr):
-    """stderr less the launcher's own framed report: Open MPI's prterun prints a block between lines of
+    """stderr less what the launcher itself prints: Open MPI's prterun frames a report between lines of
     dashes ("prterun detected that one or more processes exited with non-zero status ...") whenever a
-    rank exits non-zero. It is mpirun's, not the program's, so a count of the program's lines skips it."""
+    rank exits non-zero, and its runtime sometimes adds a "[host:pid] PMIX ERROR" line as the job ends.
+    They are mpirun's, not the program's, so a count of the program's lines skips them."""
     kept, inside = [], False
     for line in stderr.splitlines(keepends=True):
         if set(line.strip()) == {"-"} and len(line.strip()) > 20:
             inside = not inside
             continue
-        if not inside:
+        if not inside and not _RUNTIME_LINE.match(line):
             kept.append(line)
     return "".join(kept)
 
