@@ -310,3 +310,16 @@ def test_the_summary_of_a_run_names_no_non_finite_value(tmp_path, cli):
     text = (out / "summary.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
     assert json.loads(text)["provenance"]["fem_granular"]
+
+
+def test_a_sweep_with_failed_points_is_not_a_finished_sweep(tmp_path, cli):
+    """A sweep whose points failed exits 3 and stays DIR.partial (sweep.csv says which; FAILED.txt gives
+    the resume command) instead of becoming a final DIR with a summary.json."""
+    out = tmp_path / "sw"
+    result = cli(["sweep", INCLINE, "--grid", "sigma=0.9,1.0", "--set", "solver.petsc_options.snes_max_it=1",
+                  "-o", out])
+    assert result.returncode == 3, result.stderr
+    partial = tmp_path / "sw.partial"
+    assert not out.exists() and (partial / "sweep.csv").exists()
+    failed = (partial / "FAILED.txt").read_text()
+    assert "2 of 2 points failed" in failed and "--restart" in failed

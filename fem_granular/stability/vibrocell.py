@@ -88,7 +88,7 @@ def solve_point(V_star, restitution, density_unknown, cells, max_steps=MAX_STEPS
     if not d["mass_error"] < MASS_BOUND:
         raise CheckError("grain count", f"int phi is off the grain count by {d['mass_error']:.3e} relative "
                                         f"(bound {MASS_BOUND:g})")
-    if not abs(d["energy_balance_residual"]) < ENERGY_BOUND:
+    if d["energy_balance_residual"] is not None and not abs(d["energy_balance_residual"]) < ENERGY_BOUND:
         raise CheckError("energy balance", f"(J_in - Gamma - P:grad u)/J_in = {d['energy_balance_residual']:.3e} "
                                            f"(bound {ENERGY_BOUND:g})")
     phi = d["profiles"]["centre"][1]

@@ -180,7 +180,7 @@ def diagnostics(problem):
         D = out["wall_loss_left"] + out["wall_loss_right"]
     out.update(base_input=J, collisional_dissipation=Gamma, pressure_work=PdU,
                viscous_heating=integral(viscous_heating(closure, s, e, problem.gdim) * dx))
-    out["energy_balance_residual"] = (J - D - Gamma - PdU) / J if J != 0 else float("nan")
+    out["energy_balance_residual"] = (J - D - Gamma - PdU) / J if J != 0 else None  # (no input: undefined)
     out["kinetic_energy"] = integral(0.5 * s.phi * ufl.dot(s.u, s.u) * dx)
     out["max_speed"] = comm.allreduce(np.abs(problem.field(1).x.array).max(initial=0.0), op=MPI.MAX)
 
@@ -223,7 +223,7 @@ def _column_numbers(col, degree):
         if 0 < j < len(tt) - 1 and tt[j:].max() > tt[j] * (1 + 1e-3):
             inversion = float(yy[j])
     return {"phi_peak": float(phi[i_peak]), "phi_peak_height": float(y[i_peak]), "bed_height": bed,
-            "Theta_base": float(Theta[0]), "Theta_min": float(Theta[valid].min()) if valid.any() else float("nan"),
+            "Theta_base": float(Theta[0]), "Theta_min": float(Theta[valid].min()) if valid.any() else None,
             "inversion_height": inversion, "centre_of_mass": float(np.trapezoid(phi * y, y) / np.trapezoid(phi, y))}
 
 
