@@ -80,3 +80,47 @@ def bratu_lower_branch_max(lam):
 
     theta = brentq(lambda th: th - np.sqrt(2 * lam) * np.cosh(th / 4), 0.0, 4.7)
     return 2 * np.log(np.cosh(theta / 4))
+
+
+class _StuckSolver:
+    """A stand-in for NonlinearSolver whose solves succeed or fail by a pattern, with a fixed residual."""
+
+    def __init__(self, history, fail_every=0):
+        from mpi4py import MPI
+
+        self.comm = MPI.COMM_WORLD
+        self.history = history
+        self.calls = 0
+        self.fail_every = fail_every
+        self.b = history.u.x.petsc_vec.duplicate()
+        self.b.set(1.0)
+        self.snes = type("S", (), {"getTolerances": lambda s: (1e-8, 1e-10, 1e-12, 50),
+                                   "setTolerances": lambda s, *a, **k: None})()
+
+    def solve(self, context=None):
+        from fem_granular.solve.snes import SolveError
+
+        self.calls += 1  # (the first 60 solves succeed: dt grows to its peak first)
+        if self.fail_every and self.calls > 60 and self.calls % self.fail_every:
+            raise SolveError("stuck_", -3, [1.0], context)
+        return 1
+
+
+@pytest.mark.parametrize("fail_every, why", [(0, "no new best residual in 300 steps"),
+                                              (4, "dt fell .* times below its peak")])
+def test_pseudo_time_that_makes_no_progress_stops_with_a_diagnosis(fail_every, why):
+    """A residual stuck at a plateau (or a dt that collapses while it stays there) ends the loop with
+    the stagnation diagnosis long before max_steps, naming the field that holds the residual."""
+    from mpi4py import MPI
+
+    from fem_granular.solve.stepping import STALL_STEPS, SteppingError, TimeHistory, pseudo_transient
+
+    msh = mesh.create_unit_interval(MPI.COMM_WORLD, 4)
+    u = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="u")
+    history = TimeHistory(u)
+    solver = _StuckSolver(history, fail_every)
+    with pytest.raises(SteppingError, match=why) as error:
+        pseudo_transient(solver, history, dt0=1.0, tol=1e-12, max_steps=10 ** 6, residual_norm=lambda: 1.96e-6,
+                         field_names=("phi",))
+    assert "stagnated" in str(error.value) and "phi" in str(error.value)
+    assert solver.calls <= STALL_STEPS + 1

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Optional
 
+import numpy as np
 import ufl
 from dolfinx import fem
 
@@ -212,8 +213,34 @@ def steady_residual_norm(solver, history):
     return norm
 
 
+STALL_STEPS = 300
+"""Pseudo-time steps (accepted or not) without a new best steady residual after which a run is stuck."""
+STALL_GAIN = 0.01
+"""A new best residual must be this fraction below the previous best."""
+DT_COLLAPSE = 1e-6
+"""A run is stuck once its pseudo-time step has fallen this far below the largest it reached (and
+20 steps brought no new best): a healthy SER iteration only grows dt, except after a rejected step."""
+
+
+def residual_shares(solver, history, names=None):
+    """The steady residual's norm per sub-space of the unknown (after ``steady_residual_norm``, which
+    leaves it in ``solver.b``), largest first: [(name, norm)]. Collective."""
+    V = history.u.function_space
+    owned = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
+    values = solver.b.array_r
+    parts = []
+    for i in range(V.num_sub_spaces or 1):
+        dofs = np.arange(owned) if not V.num_sub_spaces else np.asarray(V.sub(i).collapse()[1]).reshape(-1)
+        dofs = dofs[dofs < owned]
+        local = float(np.sum(values[dofs] ** 2))
+        name = names[i] if names and i < len(names) else f"sub-space {i}"
+        parts.append((name, math.sqrt(solver.comm.allreduce(local))))
+    return sorted(parts, key=lambda part: -part[1])
+
+
 def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, growth=(1.2, 4.0),
-                     residual_norm=None, on_step=None, context_name="pseudo-time", inner_rtol=1e-6):
+                     residual_norm=None, on_step=None, context_name="pseudo-time", inner_rtol=1e-6,
+                     field_names=None):
     """Pseudo-transient continuation to a steady state (backward Euler, switched evolution relaxation).
 
     dt follows dt_k |R_{k-1}| / |R_k| of the steady residual, its growth per step clipped to
@@ -223,6 +250,11 @@ def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, grow
 
     Each pseudo-time step needs only ``inner_rtol`` relative accuracy, or 0.1 ``tol`` absolute:
     near the steady state a tighter inner tolerance only chases round-off.
+
+    A stuck iteration stops with :class:`SteppingError` naming where it stalled and which field
+    (``field_names``, one per sub-space) holds most of the residual: no new best residual
+    (:data:`STALL_GAIN`) in :data:`STALL_STEPS` steps, or dt collapsed by :data:`DT_COLLAPSE` from
+    its peak with no new best in 20 steps.
     """
     residual_norm = residual_norm or (lambda: steady_residual_norm(solver, history))
     saved = solver.snes.getTolerances()
@@ -230,14 +262,31 @@ def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, grow
     try:
         with stop.SIGNALS:
             return _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step,
-                                     context_name)
+                                     context_name, field_names)
     finally:
         solver.snes.setTolerances(*saved)
 
 
-def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step, context_name):
+def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step, context_name,
+                      field_names=None):
     r = residual_norm()
     dt, steps, iterations, rejected = dt0, 0, 0, 0
+    best, best_at, dt_peak = r, 0, dt
+
+    def stuck(why):
+        residual_norm()  # the steady residual of the last accepted state, into solver.b
+        shares = ", ".join(f"{name} {norm:.2e}" for name, norm in residual_shares(solver, history, field_names))
+        return SteppingError(f"{context_name}: stagnated after {steps} steps ({rejected} rejected): {why}; steady "
+                             f"residual {r:.3e} (best {best:.3e} at attempt {best_at}, tolerance {tol:.1e}), dt = "
+                             f"{dt:.3g} (peak {dt_peak:.3g}); residual by field: {shares}")
+
+    def watch():
+        attempts = steps + rejected
+        if attempts - best_at >= STALL_STEPS:
+            raise stuck(f"no new best residual in {STALL_STEPS} steps")
+        if dt < DT_COLLAPSE * dt_peak and attempts - best_at >= 20:
+            raise stuck(f"dt fell {dt_peak / dt:.1e} times below its peak")
+
     while not r <= tol:  # (a NaN residual is not below the tolerance either)
         if not math.isfinite(r):
             raise SteppingError(f"{context_name}: the steady residual is {r} after {steps} steps (dt = {dt:.3g}): "
@@ -256,6 +305,7 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
             if dt < dt0 * 1e-6:
                 raise SteppingError(f"{context_name}: dt fell below {dt0 * 1e-6:.3g} after {steps} steps; "
                                     f"last failure: {error}") from error
+            watch()
             continue
         history.store()
         steps += 1
@@ -263,7 +313,12 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
         r_new = residual_norm()
         factor = min(max(r / max(r_new, 1e-300), growth[0]), growth[1])
         dt = min(dt * factor, dt_max)
+        dt_peak = max(dt_peak, dt)
         r = r_new
+        if r < best * (1 - STALL_GAIN):
+            best, best_at = r, steps + rejected
         if on_step is not None:
             on_step(steps, dt, r)
+        if not r <= tol:
+            watch()
     return steps, r, iterations

@@ -109,7 +109,8 @@ def steady_state(problem, label, progress=None):
     try:
         steps, r, its = pseudo_transient(problem.solver, problem.history, s.dt0, tol, dt_max=s.dt_max,
                                          max_steps=s.max_steps, on_step=on_step,
-                                         context_name=f"pseudo-time ({label})", inner_rtol=s.inner_rtol)
+                                         context_name=f"pseudo-time ({label})", inner_rtol=s.inner_rtol,
+                                         field_names=("density", "velocity", "temperature"))
     except SteppingError as error:
         # a stall at a packed (or negative) state is that state's fault, not the stepping's
         reason = inadmissibility(problem)
