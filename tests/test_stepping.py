@@ -124,3 +124,13 @@ def test_pseudo_time_that_makes_no_progress_stops_with_a_diagnosis(fail_every, w
                          field_names=("phi",))
     assert "stagnated" in str(error.value) and "phi" in str(error.value)
     assert solver.calls <= STALL_STEPS + 1
+
+
+def test_the_stability_maps_name_the_stagnation_class():
+    from fem_granular.solve.stepping import SteppingError
+    from fem_granular.stability import reason_class
+
+    stalled = SteppingError("pseudo-time (x): stagnated after 70 steps (16 rejected): dt fell 1.3e+06 times below "
+                            "its peak; steady residual 1.957e-06")
+    assert reason_class(stalled) == "pseudo-time: stagnated"
+    assert reason_class(SteppingError("pseudo-time: dt fell below 5e-08 after 3 steps")) == "dt below dt_min"

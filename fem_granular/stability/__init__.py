@@ -107,7 +107,9 @@ def reason_class(error):
         root = root_solve_error(error.__cause__)
         return "continuation stalled" + (f" (SNES {reason_name(root.reason)})" if root else "")
     if isinstance(error, SteppingError):
-        # dt first: a pseudo-time dt collapse quotes the last failed step's "steady residual" too
+        if "stagnated" in text:  # the stall guard's diagnosis quotes dt and the residual too
+            return "pseudo-time: stagnated"
+        # dt next: a pseudo-time dt collapse quotes the last failed step's "steady residual" too
         if "dt_min" in text or "dt fell below" in text:
             return "dt below dt_min"
         if "steady residual" in text:
