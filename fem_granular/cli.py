@@ -90,29 +90,39 @@ def _output_dir(case, case_path, override):
     return Path("results") / Path(case_path).stem
 
 
+def preflight(case, max_dofs=None):
+    """What a run is refused for (CaseError) beyond the schema, checked before anything is written:
+    its estimated size against ``max_dofs`` and the machine (``case.size``), and its PETSc options."""
+    from fem_granular.case.size import check_size
+
+    check_size(case, max_dofs=max_dofs, ranks=MPI.COMM_WORLD.size)
+    if case.solver.petsc_options:  # (PETSc is loaded only to read them)
+        from fem_granular.solve.snes import check_petsc_options
+
+        check_petsc_options(case.solver.petsc_options)
+
+
 def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=(), max_dofs=None):
     """Run one validated case into ``out_dir``; returns (exit code, summary or None).
 
-    A case estimated above ``max_dofs`` unknowns or the machine's memory (``case.size``) and an
-    output folder that may not be written are refused (CaseError) before anything is written.
+    A case :func:`preflight` refuses and an output folder that may not be written are refused
+    (CaseError) before anything is written.
 
     ``resume_from``: a run folder whose last checkpoint the run continues from (checked by
     ``checkpoint.check_restart``); ``overrides`` (the --set values) go into the resume command
     printed when the run is interrupted.
     """
-    from fem_granular.case.size import check_size
     from fem_granular.output.log import setup_logging
     from fem_granular.output.provenance import provenance
     from fem_granular.output.run_dir import NonFiniteResult, RunDirectory
     from fem_granular.solve import stop as stop_signals
     from fem_granular.solve.checkpoint import RunInterrupted
     from fem_granular.solve.continuation import ContinuationError
-    from fem_granular.solve.snes import SolveError, check_petsc_options
+    from fem_granular.solve.snes import SolveError
     from fem_granular.solve.stepping import SteppingError
 
     comm = MPI.COMM_WORLD
-    check_size(case, max_dofs=max_dofs, ranks=comm.size)
-    check_petsc_options(case.solver.petsc_options)
+    preflight(case, max_dofs)
     run_dir = RunDirectory(out_dir, comm, resume_from=resume_from, protect=(case_path,))
     setup_logging(case.output.log_level, run_dir.path("run.log"))
     scene = importlib.import_module(f"fem_granular.scenes.{case.scene}.scene")
@@ -178,13 +188,8 @@ def cmd_run(args):
 
 
 def cmd_validate(args):
-    from fem_granular.case.size import check_size
-
-    from fem_granular.solve.snes import check_petsc_options
-
     case, _ = load_case(args.case, args.set)
-    check_size(case, max_dofs=args.max_dofs, ranks=MPI.COMM_WORLD.size)
-    check_petsc_options(case.solver.petsc_options)
+    preflight(case, args.max_dofs)
     _print0(_yaml(case.model_dump(mode="json")), end="")
     _print0(f"{args.case}: valid {case.scene} case", file=sys.stderr)
     return 0
@@ -245,10 +250,8 @@ def cmd_sweep(args):
         case, raw_point = load_case(args.case, [*args.set, *assignments])  # every point validated first
         coords = dict(zip([k for k, _, _ in axes], combo))
         points.append((point_name(coords), coords, case, raw_point))
-    from fem_granular.case.size import check_size
-
-    for name, _, case, _ in points:  # every point's size before the first runs
-        check_size(case, max_dofs=args.max_dofs, ranks=MPI.COMM_WORLD.size)
+    for _, _, case, _ in points:  # every point refused or accepted before the first runs
+        preflight(case, args.max_dofs)
     names = [name for name, _, _, _ in points]
     if len(set(names)) != len(names):
         twice = next(name for name in names if names.count(name) > 1)

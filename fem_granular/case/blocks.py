@@ -1,5 +1,6 @@
 """Case-file blocks shared by every scene: solver, output and logging settings."""
 
+import types
 import typing
 from typing import Literal, Union
 
@@ -28,7 +29,7 @@ def _takes_bool(annotation):
     origin = typing.get_origin(annotation)
     if origin is Literal:
         return any(isinstance(v, bool) for v in typing.get_args(annotation))
-    if origin in (dict, Union) or origin is getattr(__import__("types"), "UnionType", None):
+    if origin in (dict, Union, types.UnionType):
         return origin is dict or any(_takes_bool(a) for a in typing.get_args(annotation))
     return False
 

@@ -1,4 +1,4 @@
-"""Checkpoints of time-dependent runs, independent of the number of ranks, and the stop signals.
+"""Checkpoints of time-dependent runs, independent of the number of ranks (the stop flag is solve.stop).
 
 A checkpoint is one file, ``DIR.partial/checkpoint/step_NNNNNNN.npz``, written by rank 0 into a
 temporary name and renamed, so a kill while writing leaves the previous checkpoint valid. It holds
@@ -287,8 +287,7 @@ def restart_source(folder):
     if path is None:
         shown = "; ".join(f"{p.name}: {why}" for p, why in skipped)
         raise CheckpointError(f"--restart {folder}: no checkpoint in {source} reads whole ({shown})")
-    for bad, why in skipped:
-        log.warning("restart: %s does not read (%s); resuming from the older %s", bad.name, why, path.name)
+    for bad, why in skipped:  # (said before the run's log exists, so printed)
         if MPI.COMM_WORLD.rank == 0:
             print(f"fem-granular: warning: checkpoint {bad.name} does not read ({why}); resuming from the older "
                   f"{path.name}", file=sys.stderr, flush=True)
@@ -337,7 +336,6 @@ class Checkpointer:
         self.functions = {}
         self.parts = {}
         self.stepper = None
-        self.signals = SIGNALS
         self.segment_start = time.perf_counter()
         self.last_save = (0, time.perf_counter())
         self.segment_steps = 0
@@ -394,10 +392,9 @@ class Checkpointer:
         log.debug("checkpoint %s (%s): step %d, t = %.6g", path.name, reason, stepper.step, stepper.t)
         return path
 
-    def watch(self):
-        """Context manager of the stepper's loop: the stop signals set a flag inside it."""
+    def begin_segment(self):
+        """The stepper's loop starts (a run, or a restart's segment): stop_after_steps counts from here."""
         self.segment_steps = 0
-        return self.signals
 
     def after_step(self):
         """After an accepted step: checkpoint when due, and stop (RunInterrupted) when asked to."""
@@ -405,13 +402,13 @@ class Checkpointer:
         self.segment_steps += 1
         now = time.perf_counter()
         # one reduction: every rank learns of a signal received by any, and the same wall clock
-        local = np.array([1.0 if self.signals.received else 0.0, now - self.last_save[1], now - self.segment_start])
+        local = np.array([1.0 if SIGNALS.received else 0.0, now - self.last_save[1], now - self.segment_start])
         flags = np.empty_like(local)
         self.comm.Allreduce(local, flags, op=MPI.MAX)
         signalled, since_save, segment = flags
         reason = None
         if signalled:
-            reason = next((name for name in self.comm.allgather(self.signals.received) if name), "signal")
+            reason = next((name for name in self.comm.allgather(SIGNALS.received) if name), "signal")
         elif s.stop_after_steps and self.segment_steps >= s.stop_after_steps:
             reason = f"checkpoint.stop_after_steps = {s.stop_after_steps}"
         elif s.stop_after_seconds and segment >= s.stop_after_seconds:

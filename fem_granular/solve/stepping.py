@@ -150,13 +150,12 @@ class TimeStepper:
             return self.t  # restored from a run that its own stop condition ended
         interruptible, self.solver.interruptible = self.solver.interruptible, False  # a step is finished first
         try:
-            if self.checkpoint is None:
-                with stop.SIGNALS:
-                    self._march()
-                return self.t
-            with self.checkpoint.watch():
+            with stop.SIGNALS:
+                if self.checkpoint is not None:
+                    self.checkpoint.begin_segment()
                 self._march()
-                self.checkpoint.save("end")
+                if self.checkpoint is not None:
+                    self.checkpoint.save("end")
             return self.t
         finally:
             self.solver.interruptible = interruptible
@@ -280,7 +279,7 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
                              f"residual {r:.3e} (best {best:.3e} at attempt {best_at}, tolerance {tol:.1e}), dt = "
                              f"{dt:.3g} (peak {dt_peak:.3g}); residual by field: {shares}")
 
-    def watch():
+    def check_progress():
         attempts = steps + rejected
         if attempts - best_at >= STALL_STEPS:
             raise stuck(f"no new best residual in {STALL_STEPS} steps")
@@ -305,7 +304,7 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
             if dt < dt0 * 1e-6:
                 raise SteppingError(f"{context_name}: dt fell below {dt0 * 1e-6:.3g} after {steps} steps; "
                                     f"last failure: {error}") from error
-            watch()
+            check_progress()
             continue
         history.store()
         steps += 1
@@ -320,5 +319,5 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
         if on_step is not None:
             on_step(steps, dt, r)
         if not r <= tol:
-            watch()
+            check_progress()
     return steps, r, iterations
