@@ -157,10 +157,52 @@ def test_pseudo_time_that_makes_no_progress_stops_with_a_diagnosis(fail_every, w
 
 
 def test_the_stability_maps_name_the_stagnation_class():
+    """The maps read the error's kind, not its words."""
     from fem_granular.solve.stepping import SteppingError
     from fem_granular.stability import reason_class
 
-    stalled = SteppingError("pseudo-time (x): stagnated after 70 steps (16 rejected): dt fell 1.3e+06 times below "
-                            "its peak; steady residual 1.957e-06")
+    stalled = SteppingError("any words", kind="stagnated", pseudo_time=True)
     assert reason_class(stalled) == "pseudo-time: stagnated"
+    assert reason_class(SteppingError("any words", kind="stagnated")) == "time stepping: stagnated"
     assert reason_class(SteppingError("pseudo-time: dt fell below 5e-08 after 3 steps")) == "dt below dt_min"
+    with pytest.raises(ValueError, match="unknown SteppingError kind"):
+        SteppingError("x", kind="tired")
+
+
+def _blow_up_stepper(t_end, dt_min=1e-300):
+    """u' = u^2, u(0) = 1 on the adaptive BDF2 stepper: u = 1/(1 - t) blows up at t = 1."""
+    from mpi4py import MPI
+
+    from fem_granular.solve import NonlinearSolver
+    from fem_granular.solve.stepping import StepControl, TimeHistory, TimeStepper
+
+    msh = mesh.create_unit_interval(MPI.COMM_WORLD, 2)
+    u = fem.Function(fem.functionspace(msh, ("Lagrange", 1)), name="u")
+    u.x.array[:] = 1.0
+    history = TimeHistory(u)
+    v = ufl.TestFunction(u.function_space)
+    solver = NonlinearSolver((history.ddt() - u * u) * v * ufl.dx, u, name="blowup_")
+    return TimeStepper(solver, history, StepControl(dt=0.01, dt_min=dt_min, dt_max=0.01), "bdf2", t_end=t_end,
+                       field_names=("u",))
+
+
+def test_a_march_into_a_singularity_stops_as_stagnated_not_at_dt_min():
+    """A solution that blows up in finite time (as a granular gas packing at one point does) makes the
+    stepper take ever smaller steps that still converge; the stall guard ends it with the diagnosis."""
+    from fem_granular.solve.stepping import TRANSIENT_STALL_ATTEMPTS, SteppingError
+    from fem_granular.stability import reason_class
+
+    stepper = _blow_up_stepper(t_end=2.0)
+    with pytest.raises(SteppingError, match="time stepping: stagnated at t = 0.99") as error:
+        stepper.run()
+    assert error.value.kind == "stagnated" and "u " in str(error.value).split("residual by field:")[1]
+    assert reason_class(error.value) == "time stepping: stagnated"
+    assert stepper.t < 1.0 and stepper.step + stepper.rejected < 10 * TRANSIENT_STALL_ATTEMPTS
+
+
+def test_the_stall_guard_leaves_a_healthy_march_alone():
+    """The same blow-up marched to t = 0.9 (u = 10): no stall, u within the time error of 1/(1 - t)."""
+    stepper = _blow_up_stepper(t_end=0.9)
+    stepper.run()
+    assert stepper.t == pytest.approx(0.9) and stepper.finished_by == "t_end"
+    assert stepper.history.u.x.array.max() == pytest.approx(10.0, rel=2e-2)

@@ -20,6 +20,9 @@ VC = CASES / "vibrocell"
         ({"figure": {"closures": ["jenkins_richman"]}}, ["must include physics.closure"]),
         ({"cell": {"n_grains": 5000}}, ["n_grains = 5000", "more than the cell"]),
         ({"base": {"V_star": -1}}, ["base.V_star", "-1"]),
+        ({"initial": {"profile": "column"}}, ["initial.profile = column", "start of a transient run"]),
+        ({"mode": "transient", "initial": {"profile": "column"}}, ["initial.profile = column", "1D column itself"]),
+        ({"initial": {"profile": "sinusoidal"}}, ["initial.profile", "sinusoidal", "uniform"]),
     ],
 )
 def test_bad_vibrocell_case_exits_2(cli, write_case, tmp_path, case, words):

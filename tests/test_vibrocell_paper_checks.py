@@ -75,3 +75,95 @@ def test_seed_loading_packs_and_stops_with_a_diagnosis(cli, tmp_path):
     assert result.returncode == 3, result.stderr[-2000:]
     assert "pseudo-time" in result.stderr and ("dt fell below" in result.stderr or "inadmissible" in result.stderr)
     assert not out.exists()
+
+
+def _stopped_at(stderr):
+    """(t, x, y) of a transient's inadmissibility diagnosis."""
+    import re
+
+    found = re.search(r"inadmissible state at t = ([\d.]+) .*phi = [\d.]+ at \(x, y\) = \(([-\d.e]+), ([-\d.e]+)\)",
+                      stderr)
+    assert found, stderr[-2000:]
+    return tuple(float(v) for v in found.groups())
+
+
+def test_brey_b1_in_the_wall_case_packs_against_the_dissipative_wall(cli, tmp_path):
+    """B1 in physical time from the elastic-wall state: the gas packs against the e_w = 0.62 wall near
+    t = 10.6 (16 x 64 cells: t = 11.6 at y = 5.2), and the run stops there with exit 3 and its history."""
+    import csv
+
+    from conftest import CASES
+
+    out = tmp_path / "b1"
+    result = cli(["run", CASES / "vibrocell" / "walls_V3_brey.yaml", "-o", out])
+    assert result.returncode == 3, result.stderr[-2000:]
+    t, x, y = _stopped_at(result.stderr)
+    assert 8 < t < 14 and x == 0.0 and 3 < y < 8, (t, x, y)
+    assert not out.exists()
+    with open(out.with_name("b1.partial") / "history.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert float(rows[-1]["t"]) == pytest.approx(t, rel=1e-5)
+
+
+def test_brey_b1_conductivity_is_what_packs_the_wall_layer():
+    """Swapping one coefficient between B1 and B2 (JR + Brey's mu): B2 with B1's conductivity packs at the
+    wall like B1; B1 with B2's (JR's) conductivity does not. Brey's mu term and the dissipation do not
+    decide it (README)."""
+    from dataclasses import replace
+
+    from fem_granular.scenes.vibrocell import closures
+    from fem_granular.scenes.vibrocell.scene import AdmissibilityError, solve_transient
+
+    def run(closure):
+        saved = closures.CLOSURES["brey"]
+        closures.CLOSURES["brey"] = closure
+        try:
+            case = validate_case({"scene": "vibrocell", "mode": "transient", "physics": {"closure": "brey"},
+                                  "cell": {"height": 40, "n_grains": 40},
+                                  "base": {"V_star": 3.0, "input_factor": 0.15},
+                                  "walls": {"e_wall_left": 0.62, "e_wall_right": 0.79},
+                                  "initial": {"profile": "column"},
+                                  "mesh": {"cells_x": 6, "cells_y": 24},
+                                  "transient": {"t_end": 40, "dt": 0.01, "dt_max": 5}})
+            solve_transient(case, MPI.COMM_WORLD, None)
+            return "admissible"
+        except AdmissibilityError:
+            return "packed"
+        finally:
+            closures.CLOSURES["brey"] = saved
+
+    B1, B2, JR = closures.BREY, closures.JENKINS_RICHMAN_MU, closures.JENKINS_RICHMAN
+    assert run(B1) == "packed"
+    assert run(replace(B2, conductivity=B1.conductivity)) == "packed"
+    assert run(replace(B1, conductivity=JR.conductivity)) == "admissible"
+    assert run(replace(B1, mu_coefficient=lambda phi, Theta, e: 0 * phi * Theta)) == "packed"
+
+
+def test_brey_b1_transient_settles_on_the_steady_roll():
+    """Where B1 has a state (delta_e = -0.1), physical time from the elastic-wall state settles on the
+    steady solver's roll: omega* 6.374e-2, 18 to 32 times GD's (README)."""
+    from fem_granular.scenes.vibrocell.roll import roll_diagnostics, streamfunction
+    from fem_granular.scenes.vibrocell.scene import solve_transient
+
+    common = {"scene": "vibrocell", "physics": {"closure": "brey"}, "cell": {"height": 40, "n_grains": 40},
+              "base": {"V_star": 3.0, "input_factor": 0.15}, "walls": {"e_wall_left": 0.9, "e_wall_right": 1.0},
+              "mesh": {"cells_x": 8, "cells_y": 32}}
+    (steady,) = solve_family(validate_case(common), MPI.COMM_WORLD)
+    problem, _, rows = solve_transient(validate_case({**common, "mode": "transient", "initial": {"profile": "column"},
+                                                      "transient": {"t_end": 400, "dt": 0.01, "dt_max": 5}}),
+                                       MPI.COMM_WORLD, None)
+    transient = roll_diagnostics(problem, streamfunction(problem))["omega_roll"]
+    assert steady["roll"]["omega_roll"] == pytest.approx(6.374e-2, rel=2e-3)
+    assert transient == pytest.approx(steady["roll"]["omega_roll"], rel=1e-3)
+
+
+def test_the_seeds_own_256_grains_pack_in_physical_time(cli, tmp_path):
+    """The seed's configuration (256 grains, derived input, uniform start) marched in physical time: a
+    layer packs against the left wall above a hot base layer near t = 19: exit 3, no steady gas."""
+    from conftest import CASES
+
+    out = tmp_path / "seed"
+    result = cli(["run", CASES / "vibrocell" / "seed_256.yaml", "-o", out])
+    assert result.returncode == 3, result.stderr[-2000:]
+    t, x, y = _stopped_at(result.stderr)
+    assert 10 < t < 30 and x == 0.0 and 10 < y < 25, (t, x, y)

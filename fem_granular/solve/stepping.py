@@ -7,6 +7,7 @@ with the coefficients in ``fem.Constant``), so one compiled form serves both sch
 
 import logging
 import math
+import time
 from dataclasses import dataclass
 from typing import Callable, Optional
 
@@ -23,7 +24,17 @@ SCHEMES = ("backward_euler", "bdf2")
 
 
 class SteppingError(RuntimeError):
-    """dt fell below its minimum after repeated failed steps."""
+    """A time or pseudo-time march that cannot go on. ``kind`` says why, for tables and maps:
+    ``dt_min`` (dt cut below its minimum by failed steps), ``stagnated`` (the stall guards below),
+    ``not_steady`` (pseudo-time out of steps), ``not_finite``."""
+
+    KINDS = ("dt_min", "stagnated", "not_steady", "not_finite")
+
+    def __init__(self, message, kind="dt_min", pseudo_time=False):
+        super().__init__(message)
+        if kind not in self.KINDS:
+            raise ValueError(f"unknown SteppingError kind {kind!r}; allowed: {', '.join(self.KINDS)}")
+        self.kind, self.pseudo_time = kind, pseudo_time
 
 
 def bdf_coefficients(scheme, dt, dt_previous=None):
@@ -128,7 +139,8 @@ class TimeStepper:
 
     def __init__(self, solver, history, control, scheme="bdf2", t0=0.0, t_end=1.0,
                  on_step: Optional[Callable] = None, cfl_cap: Optional[Callable] = None,
-                 time_constant: Optional[fem.Constant] = None, progress=None, max_steps=10**7, checkpoint=None):
+                 time_constant: Optional[fem.Constant] = None, progress=None, max_steps=10**7, checkpoint=None,
+                 field_names=None):
         if scheme not in SCHEMES:
             raise ValueError(f"unknown time scheme {scheme!r}; allowed: {', '.join(SCHEMES)}")
         self.solver, self.history, self.control, self.scheme = solver, history, control, scheme
@@ -142,6 +154,10 @@ class TimeStepper:
         self.rejected = 0
         self.finished_by = None  # "t_end", "max_steps" or "on_step" once the loop has ended
         self.checkpoint = checkpoint
+        self.field_names = field_names
+        self.dt_peak = 0.0  # the largest accepted dt, for the stall guard (a restarted run starts it afresh)
+        self._low = None  # (attempts, wall time, t) since dt fell below TRANSIENT_COLLAPSE of dt_peak
+        self._last_failure = None
         if checkpoint is not None:
             checkpoint.attach(self)
 
@@ -173,6 +189,28 @@ class TimeStepper:
         finally:
             self.solver.interruptible = interruptible
 
+    def _check_progress(self, dt):
+        """Stop a march whose dt has collapsed (:data:`TRANSIENT_COLLAPSE`) and stays there."""
+        if not dt < TRANSIENT_COLLAPSE * self.dt_peak:
+            self._low = None
+            return
+        now = time.perf_counter()
+        if self._low is None:
+            self._low = [0, now, self.t, self.rejected]
+        self._low[0] += 1
+        attempts, since, t_since, rejected_since = self._low
+        if attempts < TRANSIENT_STALL_ATTEMPTS and not (attempts >= 20 and now - since >= TRANSIENT_STALL_SECONDS):
+            return
+        steady_residual_norm(self.solver, self.history)  # which equation is out of balance, into solver.b
+        shares = ", ".join(f"{name} {norm:.2e}" for name, norm in
+                           residual_shares(self.solver, self.history, self.field_names))
+        raise SteppingError(
+            f"time stepping: stagnated at t = {self.t:.6g} (step {self.step}): dt stayed below "
+            f"{TRANSIENT_COLLAPSE:g} of its peak {self.dt_peak:.3g} for {attempts} attempts "
+            f"({self.rejected - rejected_since} rejected, {now - since:.0f} s), t advanced {self.t - t_since:.3g} in "
+            f"them; dt = {dt:.3g}; last failure: {self._last_failure or 'none'}; steady residual by field: {shares}",
+            kind="stagnated")
+
     def _march(self):
         dt = self.dt_next
         self.finished_by = None
@@ -180,6 +218,8 @@ class TimeStepper:
             dt = min(dt, self.t_end - self.t)
             if self.cfl_cap is not None:
                 dt = min(dt, self.cfl_cap())
+            if dt < self.t_end - self.t:  # (the last step, shortened to land on t_end, is no collapse)
+                self._check_progress(dt)
             self.history.set_coefficients(self.scheme, dt, self.dt_previous)
             if self.time_constant is not None:
                 self.time_constant.value = self.t + dt
@@ -187,6 +227,7 @@ class TimeStepper:
                 iterations = self.solver.solve({"step": self.step + 1, "t": f"{self.t + dt:.6g}", "dt": f"{dt:.3g}"})
             except SolveError as error:
                 self.rejected += 1
+                self._last_failure = str(error)
                 self.history.rewind()
                 dt *= self.control.cut
                 log.info("step %d at t=%.6g failed (%s): dt cut to %.3g", self.step + 1, self.t, error.reason, dt)
@@ -199,6 +240,7 @@ class TimeStepper:
             self.newton_iterations += iterations
             self.history.store()
             self.dt_previous = dt
+            self.dt_peak = max(self.dt_peak, dt)
             if self.progress is not None:
                 self.progress(self.step, iterations, t=self.t, dt=dt)
             if self.on_step is not None and self.on_step(self.step, self.t, dt, iterations) is True:
@@ -212,6 +254,16 @@ class TimeStepper:
         else:
             self.finished_by = "max_steps" if self.step >= self.max_steps else "t_end"
         return self.t
+
+
+TRANSIENT_COLLAPSE = 1e-3
+"""A time-dependent march is stuck when every attempted dt has stayed below this fraction of the largest
+accepted dt for :data:`TRANSIENT_STALL_ATTEMPTS` attempts, or for :data:`TRANSIENT_STALL_SECONDS` of wall
+time (and at least 20 attempts). Healthy runs of the project's scenes stay above 2.7e-2 of their peak
+(the collapse's arrest, the vibrocell's transients); a state heading for a singularity (a gas packing at
+one point) or a Newton iteration stuck at its round-off floor takes steps millions of times smaller."""
+TRANSIENT_STALL_ATTEMPTS = 200
+TRANSIENT_STALL_SECONDS = 60.0
 
 
 def steady_residual_norm(solver, history):
@@ -290,7 +342,8 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
         shares = ", ".join(f"{name} {norm:.2e}" for name, norm in residual_shares(solver, history, field_names))
         return SteppingError(f"{context_name}: stagnated after {steps} steps ({rejected} rejected): {why}; steady "
                              f"residual {r:.3e} (best {best:.3e} at attempt {best_at}, tolerance {tol:.1e}), dt = "
-                             f"{dt:.3g} (peak {dt_peak:.3g}); residual by field: {shares}")
+                             f"{dt:.3g} (peak {dt_peak:.3g}); residual by field: {shares}", kind="stagnated",
+                             pseudo_time=True)
 
     def check_progress():
         attempts = steps + rejected
@@ -302,10 +355,12 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
     while not r <= tol:  # (a NaN residual is not below the tolerance either)
         if not math.isfinite(r):
             raise SteppingError(f"{context_name}: the steady residual is {r} after {steps} steps (dt = {dt:.3g}): "
-                                "the state is not finite")
+                                "the state is not finite", kind="not_finite",
+                                pseudo_time=True)
         if steps >= max_steps:
             raise SteppingError(f"{context_name}: steady residual {r:.3e} still above {tol:.1e} after {steps} steps "
-                                f"(dt = {dt:.3g}, {iterations} Newton iterations)")
+                                f"(dt = {dt:.3g}, {iterations} Newton iterations)", kind="not_steady",
+                                pseudo_time=True)
         history.set_coefficients("backward_euler", dt, None)
         try:
             iterations += solver.solve({f"{context_name} step": steps + 1, "dt": f"{dt:.3g}",
@@ -316,7 +371,7 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
             dt *= 0.25
             if dt < dt0 * 1e-6:
                 raise SteppingError(f"{context_name}: dt fell below {dt0 * 1e-6:.3g} after {steps} steps; "
-                                    f"last failure: {error}") from error
+                                    f"last failure: {error}", pseudo_time=True) from error
             check_progress()
             continue
         history.store()

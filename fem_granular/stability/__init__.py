@@ -107,14 +107,9 @@ def reason_class(error):
         root = root_solve_error(error.__cause__)
         return "continuation stalled" + (f" (SNES {reason_name(root.reason)})" if root else "")
     if isinstance(error, SteppingError):
-        if "stagnated" in text:  # the stall guard's diagnosis quotes dt and the residual too
-            return "pseudo-time: stagnated"
-        # dt next: a pseudo-time dt collapse quotes the last failed step's "steady residual" too
-        if "dt_min" in text or "dt fell below" in text:
-            return "dt below dt_min"
-        if "steady residual" in text:
-            return "pseudo-time: not steady"
-        return "stepping failed"
+        march = "pseudo-time" if error.pseudo_time else "time stepping"
+        return {"stagnated": f"{march}: stagnated", "dt_min": "dt below dt_min",
+                "not_steady": "pseudo-time: not steady", "not_finite": f"{march}: not finite"}[error.kind]
     match = _INADMISSIBLE.search(text)
     if match:
         name, operator, bound = match.groups()

@@ -115,6 +115,11 @@ class Initial(Strict):
     Theta: Union[Annotated[float, Field(gt=0)], Literal["auto"]] = key(
         "auto", "initial temperature; auto: the near-elastic estimate (sqrt 2/3) V*^2 / ((1 - e^2) Phi), "
         "kept in [1, 1000]", "g d")
+    profile: Literal["atmosphere", "uniform", "column"] = key(
+        "atmosphere", "transient runs: atmosphere (isothermal at Theta, at rest), uniform (uniform density at "
+        "Theta, at rest: the seed's initial state, not in balance with gravity) or column (the steady 1D column "
+        "with elastic walls extruded across the cell, where the steady solver starts its wall continuation; "
+        "2D cells only)")
 
 
 class Figure(Strict):
@@ -176,6 +181,12 @@ class Case(Strict):
                 raise ValueError("figure families are steady solves: set mode: steady")
         if f.closures and self.mode != "steady":
             raise ValueError("figure families are steady solves: set mode: steady")
+        if self.initial.profile != "atmosphere" and self.mode != "transient":
+            raise ValueError(f"initial.profile = {self.initial.profile} is the start of a transient run (mode = "
+                             f"{self.mode}); steady runs start from the atmosphere, 2D cells from their column")
+        if self.initial.profile == "column" and self.dimension != 2:
+            raise ValueError("initial.profile = column extrudes the 1D column across a 2D cell: this case is the "
+                             "1D column itself (elastic walls)")
         elastic = self.walls.e_wall_left == 1 and self.walls.e_wall_right == 1
         if self.cell.dimension == 1 and not elastic:
             raise ValueError(f"cell.dimension = 1 needs elastic side walls (e_wall_left = e_wall_right = 1, got "

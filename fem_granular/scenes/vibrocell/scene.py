@@ -22,6 +22,10 @@ from fem_granular.solve.stepping import StepControl, SteppingError, TimeStepper,
 log = logging.getLogger("fem_granular.vibrocell")
 
 
+FIELD_NAMES = ("density", "velocity", "temperature")
+"""The unknown's sub-spaces (l, u, th), as the stall diagnoses name them."""
+
+
 class AdmissibilityError(RuntimeError):
     """A converged state outside the closures' range: packed beyond the g0 cap (phi -> 0.64)."""
 
@@ -41,17 +45,20 @@ def initial_temperature(case):
 
 
 def _extreme(problem, index, largest):
-    """(value, height) of the largest or smallest owned value of unknown ``index`` (0: l, 2: th), collective."""
+    """(value, where) of the largest or smallest owned value of unknown ``index`` (0: l, 2: th), collective;
+    ``where`` names the place: "height y = ..." in the column, "(x, y) = (..., ...)" in the cell."""
     comm = problem.mesh.comm
     V, dofs = problem.subspaces[index]
     owned = V.dofmap.index_map.size_local
     values = problem.w.x.array[dofs][:owned]
     sign = 1.0 if largest else -1.0
     local = (sign * float(values.max() if largest else values.min()) if owned else -np.inf, comm.rank)
-    value, where = comm.allreduce(local, op=MPI.MAXLOC)
-    i = int(np.argmax(sign * values)) if comm.rank == where else 0
-    y = comm.bcast(V.tabulate_dof_coordinates()[i, problem.gdim - 1] if comm.rank == where else None, root=where)
-    return sign * value, y
+    value, rank = comm.allreduce(local, op=MPI.MAXLOC)
+    i = int(np.argmax(sign * values)) if comm.rank == rank else 0
+    x = comm.bcast(V.tabulate_dof_coordinates()[i, :problem.gdim] if comm.rank == rank else None, root=rank)
+    x = np.round(x, 12) + 0.0  # (a wall node prints as 0, not 4.6e-17)
+    where = f"height y = {x[0]:.4g}" if problem.gdim == 1 else f"(x, y) = ({x[0]:.4g}, {x[1]:.4g})"
+    return sign * value, where
 
 
 def inadmissibility(problem, positivity_only=False):
@@ -62,17 +69,17 @@ def inadmissibility(problem, positivity_only=False):
     for index, name, log_unknown in ((0, "phi", problem.log_density), (2, "Theta", problem.log_temperature)):
         if log_unknown:
             continue  # exp(.) > 0
-        smallest, y = _extreme(problem, index, largest=False)
+        smallest, where = _extreme(problem, index, largest=False)
         if not smallest > 0:
             key = "density_unknown" if index == 0 else "temperature_unknown"
-            return (f"{name} = {smallest:.4g} at height y = {y:.4g} is not positive: the linear unknown "
+            return (f"{name} = {smallest:.4g} at {where} is not positive: the linear unknown "
                     f"(numerics.{key} = linear) has undershot; numerics.{key} = log keeps it positive")
     if positivity_only:
         return None
-    l_max, y = _extreme(problem, 0, largest=True)
+    l_max, where = _extreme(problem, 0, largest=True)
     phi_max = float(problem.density(l_max))
     if not phi_max < PHI_CAP:
-        return (f"phi = {phi_max:.4g} at height y = {y:.4g} reaches the packing limit {PHI_CAP} of the radial "
+        return (f"phi = {phi_max:.4g} at {where} reaches the packing limit {PHI_CAP} of the radial "
                 f"distribution function (random close packing 0.64): the bed has packed and the kinetic-theory "
                 f"closures no longer hold; use fewer grains or more base input")
     return None
@@ -110,7 +117,7 @@ def steady_state(problem, label, progress=None):
         steps, r, its = pseudo_transient(problem.solver, problem.history, s.dt0, tol, dt_max=s.dt_max,
                                          max_steps=s.max_steps, on_step=on_step,
                                          context_name=f"pseudo-time ({label})", inner_rtol=s.inner_rtol,
-                                         field_names=("density", "velocity", "temperature"))
+                                         field_names=FIELD_NAMES)
     except SteppingError as error:
         # a stall at a packed (or negative) state is that state's fault, not the stepping's
         reason = inadmissibility(problem)
@@ -119,6 +126,19 @@ def steady_state(problem, label, progress=None):
                                      f"{reason} ({error})") from error
         raise
     log.info("steady %s: %d pseudo-time steps, %d Newton iterations, |R| = %.2e", label, steps, its, r)
+    return steps, its
+
+
+def set_column_state(problem, progress=None):
+    """Give a 2D ``problem`` the steady state of its 1D column (elastic walls) extruded across the cell:
+    the exact 2D state with elastic walls. Returns the column's (pseudo-time steps, Newton iterations)."""
+    case = problem.case
+    column = VibrocellProblem(column_case(case), comm=problem.mesh.comm, petsc_options=dict(case.solver.petsc_options))
+    column.set_atmosphere(initial_temperature(case))
+    steps, its = steady_state(column, "1D column start", progress)
+    l_col = LineProfile(*gather_nodal(column.field(0)), case.mesh.velocity_degree - 1)
+    th_col = LineProfile(*gather_nodal(column.field(2)), case.mesh.velocity_degree - 1)
+    problem.set_state(l_col.at, th_col.at)
     return steps, its
 
 
@@ -133,14 +153,8 @@ def solve_steady(case, comm):
         steps, its = steady_state(problem, "1D column", progress)
         stats.update(pseudo_steps=steps, newton_iterations=its)
         return problem, stats
-    column = VibrocellProblem(column_case(case), comm=comm, petsc_options=dict(case.solver.petsc_options))
-    column.set_atmosphere(Theta0)
-    steps, its = steady_state(column, "1D column start", progress)
-    l_col = LineProfile(*gather_nodal(column.field(0)), case.mesh.velocity_degree - 1)
-    th_col = LineProfile(*gather_nodal(column.field(2)), case.mesh.velocity_degree - 1)
-
     problem = VibrocellProblem(case, comm=comm, petsc_options=dict(case.solver.petsc_options))
-    problem.set_state(l_col.at, th_col.at)  # the column extruded across the cell
+    steps, its = set_column_state(problem, progress)
     stats["pseudo_steps"] += steps
     stats["newton_iterations"] += its
     target = (case.walls.e_wall_left, case.walls.e_wall_right)
@@ -297,7 +311,12 @@ def run(case, run_dir):
 def solve_transient(case, comm, run_dir):
     """Time-dependent run from the initial atmosphere on the shared BDF2/BE stepper."""
     problem = VibrocellProblem(case, comm=comm, petsc_options=dict(case.solver.petsc_options))
-    problem.set_atmosphere(initial_temperature(case))
+    if case.initial.profile == "column":
+        set_column_state(problem)
+    elif case.initial.profile == "uniform":
+        problem.set_uniform(initial_temperature(case))
+    else:
+        problem.set_atmosphere(initial_temperature(case))
     tr = case.transient
     rows = []
     s = problem.state
@@ -307,11 +326,15 @@ def solve_transient(case, comm, run_dir):
         mass = problem.mass()
         rows.append({"step": step, "t": t, "dt": dt, "newton": its, "mass": mass,
                      "Theta_mean": comm.allreduce(fem.assemble_scalar(thermal_energy)) / mass})
+        reason = inadmissibility(problem)  # a packed gas is no state to march on from (nothing is clipped)
+        if reason is not None:
+            raise AdmissibilityError(f"transient: inadmissible state at t = {t:.6g} (step {step}): {reason}")
 
     control = StepControl(dt=tr.dt, dt_max=tr.dt_max, adaptive=tr.adaptive, dt_min=tr.dt * 1e-6)
     checkpoint = Checkpointer.for_run(run_dir, case)
     stepper = TimeStepper(problem.solver, problem.history, control, tr.scheme, t_end=tr.t_end, on_step=on_step,
-                          progress=Progress(log, "vibrocell", every=max(1, tr.output_every)), checkpoint=checkpoint)
+                          progress=Progress(log, "vibrocell", every=max(1, tr.output_every)), checkpoint=checkpoint,
+                          field_names=FIELD_NAMES)
     if checkpoint is not None:
         checkpoint.add_part("history", lambda: rows_to_arrays(rows), lambda saved: rows.extend(rows_from_arrays(saved)))
         if checkpoint.resuming:
