@@ -11,11 +11,6 @@ def interpolation_points(element):
     return points() if callable(points) else points
 
 
-def coordinate_element(geometry):
-    """The mesh geometry's coordinate element (``cmap`` in 0.9, ``cmaps[0]`` in 0.11)."""
-    return geometry.cmaps[0] if hasattr(geometry, "cmaps") else geometry.cmap
-
-
 def geometry_dofmap(geometry):
     """The cell -> geometry node map (``dofmap`` in 0.9, ``dofmaps[0]`` in 0.11, where ``dofmap`` is deprecated)."""
     maps = getattr(geometry, "dofmaps", None)

@@ -44,7 +44,7 @@ class DepthAveraged:
         self.mu_of_I = mu_of_I or (lambda I: mu_jop(I, mu_s, mu_2, I_0))
         self.d_star, self.phi = d_star, phi
         self.radial = geometry == "axisymmetric"
-        self.width = width or 1.0 + 2.5 * lube_runout(a, geometry) + 1.0
+        self.width = width or default_width(a, geometry)
         n = cells or int(resolution * self.width)
         self.edges = np.linspace(0.0, self.width, n + 1)
         self.r = 0.5 * (self.edges[1:] + self.edges[:-1])
@@ -144,6 +144,11 @@ class DepthAveraged:
         return {"runout": self.front(threshold) - 1.0, "final_height": float(self.h.max()), "t_stop": t_stop,
                 "mass_drift": self.volume() / v0 - 1.0, "steps": steps, "cells": len(self.r),
                 "r": self.r, "h": self.h.copy(), "history": history}
+
+
+def default_width(a, geometry="axisymmetric"):
+    """The model's own box, in r0: the column, 2.5 times Lube's runout and one r0 more."""
+    return 1.0 + 2.5 * lube_runout(a, geometry) + 1.0
 
 
 def from_case(case, cells_per_r0=200, width=None):

@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from fem_granular.case.size import lu_bytes
+from fem_granular.scenes.collapse.depth_averaged import default_width
 
 # cells per unit of integral(1/h^2): 1/(sqrt(3)/4) = 2.31 for exact equilateral triangles of edge h;
 # gmsh's Frontal-Delaunay edges come out slightly short of h (fit over the measured meshes).
@@ -108,8 +109,8 @@ def estimate_size(case):
     """
     ph, m = case.physics, case.mesh
     if case.model == "depth_averaged":
-        a = ph.aspect_ratio  # depth_averaged.DepthAveraged's own width, not mesh.width
-        width = 1.0 + 2.5 * (1.24 * a if a < 1.7 else 1.6 * math.sqrt(a)) + 1.0
+        a = ph.aspect_ratio
+        width = default_width(a, ph.geometry)  # the model's own box, not mesh.width
         cells = int(case.depth_averaged_cells * width)
         return {"cells": cells, "dofs": 2 * cells, "bytes": lu_bytes(0, "collapse"),
                 "keys": {"depth_averaged_cells": case.depth_averaged_cells, "physics.aspect_ratio": a}}

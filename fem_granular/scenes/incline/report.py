@@ -5,7 +5,9 @@ from types import SimpleNamespace
 from fem_granular.output.fields import FieldWriter
 from fem_granular.output.plots import COLOURS, profile_panels
 from fem_granular.scenes.incline import closures as c
-from fem_granular.scenes.incline.scene import PROFILE_FIELDS
+
+PROFILE_FIELDS = ("u", "n", "nu", "porosity", "T", "dT", "e", "tke", "dissipation")
+"""The columns of profiles.csv, in order (InclineSolution.profiles keys)."""
 
 PANELS = [("porosity", "porosity 1 - ν"), ("u", "velocity u"), ("tke", "turbulent kinetic energy k"),
           ("dissipation", "turbulent dissipation")]

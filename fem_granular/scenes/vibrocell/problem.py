@@ -14,7 +14,7 @@ from mpi4py import MPI
 
 from fem_granular.case.size import describe_size, lu_bytes
 from fem_granular.scenes.vibrocell.closures import CLOSURES
-from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, TOP, State, base_flux, physical, residual
+from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, TOP, State, physical, residual
 from fem_granular.scenes.vibrocell.size import estimate_size
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
@@ -119,7 +119,6 @@ class VibrocellProblem:
         self.solver = NonlinearSolver(F, self.w, self.bcs, name="vibrocell_", petsc_options=petsc_options)
         self.subspaces = [self.W.sub(i).collapse() for i in range(3)]
         self._mass_form = fem.form(self.state.phi * self.dx)
-        self._input_form = fem.form(base_flux(self.closure, self.state, self.params.e, self.params.base) * self.ds(BASE))
 
     # ---- state ---------------------------------------------------------------------------
     def target_mass(self):
@@ -128,10 +127,6 @@ class VibrocellProblem:
 
     def mass(self):
         return self.mesh.comm.allreduce(fem.assemble_scalar(self._mass_form))
-
-    def base_input(self):
-        """int_base J_in, the energy entering through the base per unit time."""
-        return self.mesh.comm.allreduce(fem.assemble_scalar(self._input_form))
 
     # ---- unknowns <-> fields (NumPy) ----------------------------------------------------------
     def density(self, l):

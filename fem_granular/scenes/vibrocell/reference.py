@@ -111,8 +111,9 @@ class DiluteStar:
     source: str  # the module they came from
 
 
-def _dilute_star(alpha: float) -> DiluteStar:
-    """The dilute star coefficients of the shared closure module ``closures.brey`` (spec 3.2)."""
+def dilute_star(alpha: float) -> DiluteStar:
+    """The dilute star coefficients of the shared closure module ``closures.brey`` (spec 3.2), as
+    :func:`dilute_column` uses them."""
     a = float(alpha)
     return DiluteStar(
         a,
@@ -123,11 +124,6 @@ def _dilute_star(alpha: float) -> DiluteStar:
         float(_brey.eta_star(a)),
         _brey.__name__,
     )
-
-
-def dilute_star(alpha: float) -> DiluteStar:
-    """Public access to the dilute coefficients used by :func:`dilute_column`."""
-    return _dilute_star(alpha)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -317,11 +313,6 @@ class DiluteColumn:
         lq = math.log(self._qfac) + 0.5 * self.logB2 + (p + 1.0) * u
         return np.exp(lq + _log_iv(p + 1.0, math.log(self.k) + u))
 
-    def n_xi(self, xi):
-        """Number density n = p/T = xi/T(xi)."""
-        u = np.log(np.asarray(xi, dtype=float))
-        return np.exp(u - self._logT_u(u))
-
     def dTdz_xi(self, xi):
         """dT/dz = -(xi/T) dT/dxi = -4p - 2 k xi I_{p+1}(k xi)/I_p(k xi)."""
         u = np.log(np.asarray(xi, dtype=float))
@@ -499,7 +490,7 @@ def dilute_column(
     inversion, flat T at the top). The star coefficients default to the Brey dilute values at alpha
     (:func:`dilute_star`) and can be overridden individually.
     """
-    star = _dilute_star(alpha)
+    star = dilute_star(alpha)
     ks = star.kappa_star if kappa_star is None else float(kappa_star)
     ms = star.mu_star if mu_star is None else float(mu_star)
     zs = star.zeta_star if zeta_star is None else float(zeta_star)
@@ -514,7 +505,7 @@ def near_elastic_isothermal_T(alpha: float, N_A: float, V: float) -> float:
     Phi = pi N_A/6 (FEM load). Equivalent to balancing 4 V^2 n0 sqrt(T/2pi) against the dissipation
     of an isothermal exponential atmosphere, int c1 n^2 T^{3/2} dz = c1 N_A^2 sqrt(T)/2.
     """
-    star = _dilute_star(alpha)
+    star = dilute_star(alpha)
     return (math.sqrt(2.0) / 3.0) * V * V / ((1.0 - alpha**2) * (1.0 + 3.0 * star.c_star / 32.0) * load_from_NA(N_A))
 
 
