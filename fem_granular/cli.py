@@ -24,9 +24,8 @@ from mpi4py import MPI
 from fem_granular.case import CaseError, load_case, resolve_key, scene_models
 from fem_granular.case.loader import parse_value
 
-EXIT_BAD_CASE = 2
-EXIT_SOLVE_FAILED = 3
-EXIT_INTERRUPTED = 4
+from fem_granular.run import EXIT_BAD_CASE, EXIT_INTERRUPTED, EXIT_SOLVE_FAILED, _yaml, preflight, run_case
+from fem_granular.scenes import with_bench, with_stability
 
 log = logging.getLogger("fem_granular")
 
@@ -71,7 +70,8 @@ def _parser():
                        help="continue a stopped sweep (DIR or DIR.partial): points finished with the same case are "
                             "kept, a stopped point resumes from its checkpoint, the others run")
     bench = sub.add_parser("bench", help="work-precision benchmark of a scene against its peer solver")
-    bench.add_argument("scene", choices=["incline", "vibrocell", "collapse"])
+    bench.add_argument("scene", choices=[*with_bench(), "scaling"],
+                       help="a scene's work-precision bench, or scaling: the cost against the dofs of each solver path")
     bench.add_argument("--quick", action="store_true", help="fewer sizes and repeats (for CI)")
     bench.add_argument("--output", "-o", help="report folder (default bench/out/<scene>)")
     bench.add_argument("--from", dest="source", help="collapse: read finished runs from this folder (a sweep's)")
@@ -80,7 +80,7 @@ def _parser():
                             "which the full bench also runs) or seed (r0/d = 17.5, cases/collapse/sweep_a.yaml: "
                             "reported, not gated); its points are read from --from DIR or run")
     stability = sub.add_parser("stability", help="stability map of a scene: where its methods converge or stop, and why")
-    stability.add_argument("scene", choices=["incline", "vibrocell", "collapse"])
+    stability.add_argument("scene", choices=with_stability())
     stability.add_argument("--quick", action="store_true", help="a coarse grid (for CI)")
     stability.add_argument("--output", "-o", help="report folder (default bench/out/stability/<scene>)")
     return parser
@@ -92,88 +92,6 @@ def _output_dir(case, case_path, override):
     if case.output.directory:
         return Path(case.output.directory)
     return Path("results") / Path(case_path).stem
-
-
-def preflight(case, max_dofs=None):
-    """What a run is refused for (CaseError) beyond the schema, checked before anything is written:
-    its estimated size against ``max_dofs`` and the machine (``case.size``), and its PETSc options."""
-    from fem_granular.case.size import check_size
-
-    check_size(case, max_dofs=max_dofs, ranks=MPI.COMM_WORLD.size)
-    if case.solver.petsc_options:  # (PETSc is loaded only to read them)
-        from fem_granular.solve.snes import check_petsc_options
-
-        check_petsc_options(case.solver.petsc_options)
-
-
-def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=(), max_dofs=None):
-    """Run one validated case into ``out_dir``; returns (exit code, summary or None).
-
-    A case :func:`preflight` refuses and an output folder that may not be written are refused
-    (CaseError) before anything is written.
-
-    ``resume_from``: a run folder whose last checkpoint the run continues from (checked by
-    ``checkpoint.check_restart``); ``overrides`` (the --set values) go into the resume command
-    printed when the run is interrupted.
-    """
-    from fem_granular.output.log import setup_logging
-    from fem_granular.output.provenance import provenance
-    from fem_granular.output.run_dir import NonFiniteResult, RunDirectory
-    from fem_granular.solve import stop as stop_signals
-    from fem_granular.solve.checkpoint import RunInterrupted
-    from fem_granular.solve.continuation import ContinuationError
-    from fem_granular.solve.snes import SolveError
-    from fem_granular.solve.stepping import SteppingError
-
-    comm = MPI.COMM_WORLD
-    preflight(case, max_dofs)
-    run_dir = RunDirectory(out_dir, comm, resume_from=resume_from, protect=(case_path,))
-    setup_logging(case.output.log_level, run_dir.path("run.log"))
-    scene = importlib.import_module(f"fem_granular.scenes.{case.scene}.scene")
-    scene_errors = tuple(getattr(scene, name) for name in ("AdmissibilityError",) if hasattr(scene, name))
-    log.info("fem-granular %s: %s -> %s (%d ranks)", case.scene, case_path, out_dir, comm.size)
-    run_dir.write_text("case.yaml", _yaml(case.model_dump(mode="json")))
-    t0 = time.perf_counter()
-    try:
-        with stop_signals.SIGNALS:
-            results = scene.run(case, run_dir)
-            summary = {"case_file": str(case_path), **(extra or {}), **results,
-                       "wall_s": time.perf_counter() - t0,
-                       "provenance": provenance(comm), "case": case.model_dump(mode="json"), "case_as_given": raw}
-            if run_dir.restart_info is not None:
-                summary["restart"] = run_dir.restart_info
-            final = run_dir.finish(summary)
-    except CaseError:  # found once the run had begun (a PETSc option never read): nothing is kept
-        run_dir.discard()
-        raise
-    except (SolveError, ContinuationError, SteppingError, NonFiniteResult, *scene_errors) as error:
-        run_dir.fail(error)
-        log.error("run failed: %s", error)
-        log.error("incomplete results left in %s", run_dir.staging)
-        return EXIT_SOLVE_FAILED, None
-    except stop_signals.SolveInterrupted as stop:
-        run_dir.interrupted(f"Interrupted ({stop.reason}) during {stop.where}. Steady solves keep no resumable "
-                            f"state: run the case again.\n")
-        log.warning("run stopped (%s) during %s; no resumable state (steady solves are not checkpointed)",
-                    stop.reason, stop.where)
-        return EXIT_INTERRUPTED, None
-    except RunInterrupted as stop:
-        command = shlex.join(["fem-granular", "run", str(case_path), "--restart", str(run_dir.staging),
-                              *[part for item in overrides for part in ("--set", item)]])
-        run_dir.interrupted(f"Interrupted ({stop.reason}) after step {stop.step}, t = {stop.t:.6g}; the state is "
-                            f"in checkpoint/{stop.path.name}.\nResume (on any number of ranks) with:\n  {command}\n")
-        log.warning("run stopped (%s) after step %d at t = %.6g; checkpoint %s", stop.reason, stop.step, stop.t,
-                    stop.path)
-        log.warning("resume with: %s", command)
-        return EXIT_INTERRUPTED, None
-    log.info("wrote %s (%.2f s)", final, summary["wall_s"])
-    return 0, summary
-
-
-def _yaml(data):
-    import yaml
-
-    return yaml.safe_dump(data, sort_keys=False)
 
 
 def cmd_run(args):

@@ -69,3 +69,33 @@ def test_collapse_quick(tmp_path):
     dt = curve(rows, "2D BDF2: dt_max", "runout")
     assert abs(dt[1] / dt[0] - 1) < 0.1 * float(two_d[0]["error_runout"])
     assert "Cheapest adequate model" in report and "Reference: 2D" in report
+
+
+@pytest.mark.slow
+def test_scaling_quick(tmp_path):
+    """Two meshes: each linear-solver path solves the same Jacobian to its tolerance (or says it did not),
+    the costs and the fitted exponents are finite, and the chart is written."""
+    out = tmp_path / "scaling"
+    assert cli(["bench", "scaling", "--quick", "-o", str(out)]) == 0
+    for name in ("report.md", "scaling.csv", "scaling.png"):
+        assert (out / name).stat().st_size > 0, name
+    with open(out / "scaling.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 2 and int(rows[1]["dofs"]) > 1.5 * int(rows[0]["dofs"])
+    for r in rows:
+        assert r["LU (MUMPS), the default: iterations"] == "1"
+        assert 0 < float(r["LU factorisation per iteration [s]"]) < float(r["SNES in all per iteration [s]"])
+        exact = r["Schur fieldsplit, exact blocks (LU on u and on S's pre): iterations"]
+        assert exact.isdigit() and 5 < int(exact) < 500, exact  # converged, but not in one iteration
+    assert "Fitted exponents" in (out / "report.md").read_text()
+
+
+def test_fitted_exponent_and_its_interval():
+    from fem_granular.bench.scaling import fit_exponent
+
+    x = [1e4, 3e4, 1e5, 3e5]
+    k, half_width = fit_exponent(x, [2.0 * v ** 1.5 for v in x])
+    assert k == pytest.approx(1.5) and half_width == pytest.approx(0.0, abs=1e-9)
+    k, half_width = fit_exponent(x, [v * (1.1 if i % 2 else 0.9) for i, v in enumerate(x)])
+    assert 0.8 < k < 1.2 and half_width > 0.01
+    assert fit_exponent(x[:2], x[:2]) == (pytest.approx(1.0), None)

@@ -7,8 +7,9 @@ import subprocess
 import pytest
 from conftest import ROOT
 
+from fem_granular.scenes import SCENES
+
 PARAVIEW = ROOT / "paraview"
-SCENES = ("incline", "vibrocell", "collapse")
 
 
 @pytest.mark.parametrize("path", sorted(PARAVIEW.glob("*.py")), ids=lambda p: p.name)
@@ -17,6 +18,7 @@ def test_compiles(path):
 
 
 def test_every_scene_has_a_view():
+    """Every registered scene (the registry is the one list of scenes) has its ParaView view."""
     views = ast.parse((PARAVIEW / "fg_views.py").read_text())
     functions = {node.name for node in views.body if isinstance(node, ast.FunctionDef)}
     for scene in SCENES:

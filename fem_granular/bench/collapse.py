@@ -196,7 +196,7 @@ def gate_part(out, log, source=None, which="lab"):
     from ``source`` (a sweep's folder, or the case files' runs; points not there are left out, and the
     gate fails on them): (rows, passed, report lines);
     :func:`run` writes them (rank 0). ``passed`` is None for a sweep that is not gated."""
-    from fem_granular.cli import run_case
+    from fem_granular.run import run_case
 
     sweep = SWEEPS[which]
     rows, missing, other = [], [], []

@@ -4,7 +4,6 @@ Every problem becomes one :class:`CaseError` naming the key, the value and what 
 """
 
 import copy
-import importlib
 import re
 import typing
 from pathlib import Path
@@ -13,11 +12,7 @@ import pydantic
 import yaml
 from pydantic import BaseModel
 
-SCENES = {
-    "incline": "fem_granular.scenes.incline.case",
-    "collapse": "fem_granular.scenes.collapse.case",
-    "vibrocell": "fem_granular.scenes.vibrocell.case",
-}
+from fem_granular.scenes import SCENES
 
 
 class CaseError(ValueError):
@@ -75,13 +70,13 @@ def _parse_yaml(text):
 
 def scene_models():
     """scene name -> its pydantic case model."""
-    return {name: importlib.import_module(module).Case for name, module in SCENES.items()}
+    return {name: scene.case_model() for name, scene in SCENES.items()}
 
 
 def _model_of(scene):
     if not isinstance(scene, str) or scene not in SCENES:
         raise CaseError(f"scene = {scene!r}: unknown scene; allowed: {', '.join(sorted(SCENES))}")
-    return importlib.import_module(SCENES[scene]).Case
+    return SCENES[scene].case_model()
 
 
 def _submodel(annotation):

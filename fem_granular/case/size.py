@@ -1,12 +1,12 @@
 """Problem-size guard: estimate cells, dofs and memory from a case alone, and refuse what will not fit.
 
-Each scene has ``fem_granular.scenes.<scene>.size.estimate_size(case)`` (cheap arithmetic, no mesh,
-no dolfinx); :func:`check_size` compares its estimate with a dof limit (``--max-dofs``), with the
+Each scene has ``<its package>.size.estimate_size(case)`` (cheap arithmetic, no mesh, no dolfinx;
+``fem_granular.scenes.Scene.estimate_size``); :func:`check_size` compares its estimate with a dof limit (``--max-dofs``), with the
 machine's physical memory and with an absolute cell bound, and raises :class:`CaseError` (exit 2)
 with one line naming the keys that set the size.
 
 Memory model (:func:`lu_bytes`): peak resident set of a serial run on the MUMPS LU path,
-``base + c * dofs^alpha`` per scene, fitted to peak RSS (``/usr/bin/time -v``, dolfinx 0.11 wheel,
+``base + c * dofs^alpha`` per scene (``Scene.memory`` in the registry), fitted to peak RSS (``/usr/bin/time -v``, dolfinx 0.11 wheel,
 MUMPS, 1 rank; MB = 10^6 B) of short runs through ``python -m fem_granular run``:
 
 - vibrocell (walls_V3_gd.yaml, mode transient, two steps; P1 l, P2^2 u, P1 th on quadrilaterals),
@@ -24,11 +24,11 @@ Extrapolated far beyond the measured range the model is an estimate, not a bound
 refuse the run that would take the whole machine, not to budget the last 10 %.
 """
 
-import importlib
 import math
 import os
 
 from fem_granular.case.loader import CaseError
+from fem_granular.scenes import get as get_scene
 
 DEFAULT_MAX_DOFS = 5_000_000
 """dof limit when the CLI gives none (``--max-dofs N`` raises it)."""
@@ -39,16 +39,9 @@ MAX_CELLS = 10 ** 9
 MEMORY_FRACTION = 0.8
 """Refuse a run whose estimated peak memory exceeds this fraction of the machine's memory."""
 
-LU_MEMORY = {  # scene: (base bytes per rank, c, alpha) of bytes = base + c * dofs^alpha (module docstring)
-    "vibrocell": (185e6, 1320.0, 1.1),
-    "collapse": (210e6, 865.0, 1.1),
-    "incline": (173e6, 1310.0, 1.0),
-}
-
-
 def lu_bytes(dofs, scene, ranks=1):
     """Estimated peak resident memory (bytes, all ranks) of a run with ``dofs`` unknowns on the LU path."""
-    base, c, alpha = LU_MEMORY[scene]
+    base, c, alpha = get_scene(scene).memory  # (base bytes per rank, c, alpha): the module docstring
     dofs = float(dofs)
     fill = c * dofs ** alpha if math.isfinite(dofs) and dofs < 1e30 else math.inf
     return base * max(int(ranks), 1) + fill
@@ -79,8 +72,7 @@ def estimate_size(case):
 
     ``keys`` maps the case keys that set the size to their values, for messages.
     """
-    module = importlib.import_module(f"fem_granular.scenes.{case.scene}.size")
-    return module.estimate_size(case)
+    return get_scene(case.scene).estimate_size(case)
 
 
 def _count(n):

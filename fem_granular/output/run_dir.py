@@ -32,6 +32,7 @@ from pathlib import Path
 from mpi4py import MPI
 
 from fem_granular.case import CaseError
+from fem_granular.errors import FemGranularError
 
 MARKER = ".fem-granular-run"
 MARKERS = ("FAILED.txt", "INCOMPLETE.txt")
@@ -41,7 +42,7 @@ class OutputPathError(CaseError):
     """An output folder the program may not write or replace (exit 2, nothing written)."""
 
 
-class NonFiniteResult(RuntimeError):
+class NonFiniteResult(FemGranularError):
     """A result holds NaN or infinity: the run failed (exit 3), whatever its solver said."""
 
 

@@ -3,12 +3,13 @@
 import logging
 import math
 
+from fem_granular.errors import FemGranularError
 from fem_granular.solve.snes import SolveError
 
 log = logging.getLogger(__name__)
 
 
-class ContinuationError(RuntimeError):
+class ContinuationError(FemGranularError):
     """Continuation could not reach its target: the step fell below the smallest allowed."""
 
 

@@ -18,6 +18,7 @@ from petsc4py import PETSc
 
 from fem_granular.case import CaseError
 from fem_granular.compat import petsc_option_used
+from fem_granular.errors import FemGranularError
 from fem_granular.solve import stop
 
 log = logging.getLogger(__name__)
@@ -89,7 +90,7 @@ def check_petsc_options(petsc_options):
         snes.destroy()
 
 
-class SolveError(RuntimeError):
+class SolveError(FemGranularError):
     """A nonlinear solve that did not converge: the SNES reason, residual history and where it stopped."""
 
     def __init__(self, prefix, reason, residuals, context=None, detail=""):

@@ -15,6 +15,7 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
+from fem_granular.errors import FemGranularError
 from fem_granular.solve import stop
 from fem_granular.solve.snes import SolveError
 
@@ -23,7 +24,7 @@ log = logging.getLogger(__name__)
 SCHEMES = ("backward_euler", "bdf2")
 
 
-class SteppingError(RuntimeError):
+class SteppingError(FemGranularError):
     """A time or pseudo-time march that cannot go on. ``kind`` says why, for tables and maps:
     ``dt_min`` (dt cut below its minimum by failed steps), ``stagnated`` (the stall guards below),
     ``not_steady`` (pseudo-time out of steps), ``not_finite``."""

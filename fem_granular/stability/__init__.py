@@ -13,7 +13,6 @@ builds :class:`StabilityMap` objects, computes them with :func:`compute_map` and
 """
 
 import math
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,6 +22,7 @@ from mpi4py import MPI
 
 from fem_granular.bench import write_rows
 from fem_granular.case import CaseError
+from fem_granular.errors import AdmissibilityError, FemGranularError
 from fem_granular.solve.continuation import ContinuationError
 from fem_granular.solve.snes import SolveError, reason_name
 from fem_granular.solve.stepping import SteppingError
@@ -64,21 +64,6 @@ class StabilityMap:
     records: list = field(default_factory=list)
 
 
-def _scene_errors():
-    """Every scene's AdmissibilityError (imported lazily: scenes pull in dolfinx forms)."""
-    import importlib
-
-    errors = []
-    for scene in ("incline", "vibrocell", "collapse"):
-        try:
-            module = importlib.import_module(f"fem_granular.scenes.{scene}.scene")
-        except ImportError:
-            continue
-        if hasattr(module, "AdmissibilityError"):
-            errors.append(module.AdmissibilityError)
-    return tuple(errors)
-
-
 def root_solve_error(error):
     """The SolveError at the root of a chain of failures, if any."""
     seen = set()
@@ -90,13 +75,11 @@ def root_solve_error(error):
     return None
 
 
-_INADMISSIBLE = re.compile(r"inadmissible solution: (\w+) = \S+ at .*?\(must be ([<>]=?) ?([^;)]*?)(?: \(|\)|;)")
 _VIOLATION = {">": "<=", ">=": "<", "<": ">=", "<=": ">"}  # the bound's negation is what happened
 
 
 def reason_class(error):
     """A short class for a failure: the legend entry of the map (the message keeps the detail)."""
-    text = str(error)
     if isinstance(error, CheckError):
         return f"check: {error.reason}"
     if isinstance(error, CaseError):
@@ -110,11 +93,10 @@ def reason_class(error):
         march = "pseudo-time" if error.pseudo_time else "time stepping"
         return {"stagnated": f"{march}: stagnated", "dt_min": "dt below dt_min",
                 "not_steady": "pseudo-time: not steady", "not_finite": f"{march}: not finite"}[error.kind]
-    match = _INADMISSIBLE.search(text)
-    if match:
-        name, operator, bound = match.groups()
-        return f"inadmissible: {name} {_VIOLATION[operator]} {bound.split(' = ')[0].strip()}"
-    if "inadmissible" in text or type(error).__name__ == "AdmissibilityError":
+    if isinstance(error, AdmissibilityError):
+        if error.quantity and error.bound:
+            operator, _, bound = error.bound.partition(" ")
+            return f"inadmissible: {error.quantity} {_VIOLATION[operator]} {bound.split(' = ')[0].strip()}"
         return "inadmissible"
     return type(error).__name__
 
@@ -126,7 +108,7 @@ def run_point(point, x, y, variant, reason_of=None, comm=MPI.COMM_WORLD):
     exception is a bug, not a map point, and propagates. ``newton_iterations``: the point's total
     when it converged, the failing solve's own count when it failed.
     """
-    caught = (SolveError, ContinuationError, SteppingError, CheckError, CaseError, *_scene_errors())
+    caught = (FemGranularError, CheckError, CaseError)
     t0 = time.perf_counter()
     record = {"x": x, "y": y, "variant": variant, "status": CONVERGED, "reason": "", "message": "",
               "newton_iterations": None, "metrics": {}}

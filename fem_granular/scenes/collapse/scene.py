@@ -13,16 +13,13 @@ import time
 import numpy as np
 from mpi4py import MPI
 
+from fem_granular.errors import AdmissibilityError
 from fem_granular.output.log import Progress
 from fem_granular.scenes.collapse.problem import CollapseProblem
 from fem_granular.solve.checkpoint import Checkpointer, rows_from_arrays, rows_to_arrays
 from fem_granular.solve.stepping import StepControl, SteppingError, TimeStepper
 
 log = logging.getLogger("fem_granular.collapse")
-
-
-class AdmissibilityError(RuntimeError):
-    """A state the method cannot stand behind: mass drift, psi overshoot, a pile leaving its box, a stall."""
 
 
 class CollapseRun:

@@ -8,19 +8,13 @@ import numpy as np
 from dolfinx import fem
 from mpi4py import MPI
 
+from fem_granular.errors import AdmissibilityError
 from fem_granular.output.profiles import LineProfile, gather_nodal
 from fem_granular.scenes.incline import closures as c
 from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh, parameter_values
 from fem_granular.solve.continuation import march
 
 log = logging.getLogger("fem_granular.incline")
-
-PROFILE_FIELDS = ("u", "n", "nu", "porosity", "T", "dT", "e", "tke", "dissipation")
-
-
-class AdmissibilityError(RuntimeError):
-    """A converged solution outside the model's admissible set (T > 0, e >= 0, G_n < 0, n < n_inf)."""
-
 
 class InclineSolution:
     """Profiles and scalar diagnostics of one converged solve (identical on every rank)."""
@@ -91,7 +85,8 @@ class InclineSolution:
                 i = int(np.argmax(bad))
                 raise AdmissibilityError(
                     f"{label}: inadmissible solution: {name} = {values[i]:.6g} at y = {self.y[i]:.6g} "
-                    f"(must be {bound}); {int(bad.sum())} of {len(values)} nodes violate it")
+                    f"(must be {bound}); {int(bad.sum())} of {len(values)} nodes violate it",
+                    quantity=name, value=float(values[i]), where=f"y = {self.y[i]:.6g}", bound=bound)
 
 
 def _march_parameter(problem, name, start, target, steps, min_fraction):

@@ -10,11 +10,12 @@ import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
+from fem_granular.errors import AdmissibilityError
 from fem_granular.output.log import Progress
 from fem_granular.output.profiles import LineProfile, gather_nodal
 from fem_granular.output.sampling import sample
-from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, base_flux, stress, viscous_heating, wall_fluxes
 from fem_granular.scenes.vibrocell.case import walls_of
+from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, base_flux, stress, viscous_heating, wall_fluxes
 from fem_granular.scenes.vibrocell.problem import VibrocellProblem
 from fem_granular.solve.checkpoint import Checkpointer, rows_from_arrays, rows_to_arrays
 from fem_granular.solve.stepping import StepControl, SteppingError, TimeStepper, pseudo_transient
@@ -24,10 +25,6 @@ log = logging.getLogger("fem_granular.vibrocell")
 
 FIELD_NAMES = ("density", "velocity", "temperature")
 """The unknown's sub-spaces (l, u, th), as the stall diagnoses name them."""
-
-
-class AdmissibilityError(RuntimeError):
-    """A converged state outside the closures' range: packed beyond the g0 cap (phi -> 0.64)."""
 
 
 def initial_temperature(case):

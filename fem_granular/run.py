@@ -1,0 +1,155 @@
+"""Running a case from Python: the library the command line wraps.
+
+    from fem_granular.run import load, run
+    case = load("cases/vibrocell/column_V3_gd.yaml", {"base.V_star": 4.0})
+    result = run(case, "results/column_V4")   # -> Result(code, summary, folder)
+    result.summary["members"][0]["phi_peak"]
+
+``run_case`` is the command line's own entry (exit codes, signals, restarts); :func:`run` is the same
+run for a script or a notebook: it returns instead of exiting, and raises nothing for a failed solve
+(its ``code`` is 3 and the folder is left ``.partial``, as on the command line).
+
+Exit codes: 0 success, 2 bad case (nothing written), 3 a solve failed or its result is inadmissible,
+4 stopped by a signal or a checkpoint limit (resumable).
+"""
+
+import logging
+import shlex
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+from mpi4py import MPI
+
+from fem_granular.case import CaseError, load_case, validate_case
+from fem_granular.case.loader import apply_override
+from fem_granular.errors import FemGranularError
+from fem_granular.scenes import get as get_scene
+
+EXIT_BAD_CASE = 2
+EXIT_SOLVE_FAILED = 3
+EXIT_INTERRUPTED = 4
+
+log = logging.getLogger("fem_granular")
+
+
+def preflight(case, max_dofs=None):
+    """What a run is refused for (CaseError) beyond the schema, checked before anything is written:
+    its estimated size against ``max_dofs`` and the machine (``case.size``), and its PETSc options."""
+    from fem_granular.case.size import check_size
+
+    check_size(case, max_dofs=max_dofs, ranks=MPI.COMM_WORLD.size)
+    if case.solver.petsc_options:  # (PETSc is loaded only to read them)
+        from fem_granular.solve.snes import check_petsc_options
+
+        check_petsc_options(case.solver.petsc_options)
+
+
+def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=(), max_dofs=None):
+    """Run one validated case into ``out_dir``; returns (exit code, summary or None).
+
+    A case :func:`preflight` refuses and an output folder that may not be written are refused
+    (CaseError) before anything is written.
+
+    ``resume_from``: a run folder whose last checkpoint the run continues from (checked by
+    ``checkpoint.check_restart``); ``overrides`` (the --set values) go into the resume command
+    printed when the run is interrupted.
+    """
+    from fem_granular.output.log import setup_logging
+    from fem_granular.output.provenance import provenance
+    from fem_granular.output.run_dir import RunDirectory
+    from fem_granular.solve import stop as stop_signals
+    from fem_granular.solve.checkpoint import RunInterrupted
+
+    comm = MPI.COMM_WORLD
+    preflight(case, max_dofs)
+    run_dir = RunDirectory(out_dir, comm, resume_from=resume_from, protect=(case_path,))
+    setup_logging(case.output.log_level, run_dir.path("run.log"))
+    scene = get_scene(case.scene)
+    log.info("fem-granular %s: %s -> %s (%d ranks)", case.scene, case_path, out_dir, comm.size)
+    run_dir.write_text("case.yaml", _yaml(case.model_dump(mode="json")))
+    t0 = time.perf_counter()
+    try:
+        with stop_signals.SIGNALS:
+            results = scene.run(case, run_dir)
+            summary = {"case_file": str(case_path), **(extra or {}), **results,
+                       "wall_s": time.perf_counter() - t0,
+                       "provenance": provenance(comm), "case": case.model_dump(mode="json"), "case_as_given": raw}
+            if run_dir.restart_info is not None:
+                summary["restart"] = run_dir.restart_info
+            final = run_dir.finish(summary)
+    except CaseError:  # found once the run had begun (a PETSc option never read): nothing is kept
+        run_dir.discard()
+        raise
+    except FemGranularError as error:  # a solve, a march, an inadmissible or non-finite result
+        run_dir.fail(error)
+        log.error("run failed: %s", error)
+        log.error("incomplete results left in %s", run_dir.staging)
+        return EXIT_SOLVE_FAILED, None
+    except stop_signals.SolveInterrupted as stop:
+        run_dir.interrupted(f"Interrupted ({stop.reason}) during {stop.where}. Steady solves keep no resumable "
+                            f"state: run the case again.\n")
+        log.warning("run stopped (%s) during %s; no resumable state (steady solves are not checkpointed)",
+                    stop.reason, stop.where)
+        return EXIT_INTERRUPTED, None
+    except RunInterrupted as stop:
+        command = shlex.join(["fem-granular", "run", str(case_path), "--restart", str(run_dir.staging),
+                              *[part for item in overrides for part in ("--set", item)]])
+        run_dir.interrupted(f"Interrupted ({stop.reason}) after step {stop.step}, t = {stop.t:.6g}; the state is "
+                            f"in checkpoint/{stop.path.name}.\nResume (on any number of ranks) with:\n  {command}\n")
+        log.warning("run stopped (%s) after step %d at t = %.6g; checkpoint %s", stop.reason, stop.step, stop.t,
+                    stop.path)
+        log.warning("resume with: %s", command)
+        return EXIT_INTERRUPTED, None
+    log.info("wrote %s (%.2f s)", final, summary["wall_s"])
+    return 0, summary
+
+
+def _yaml(data):
+    import yaml
+
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+@dataclass
+class Result:
+    """What :func:`run` returns: the exit code the command line would give, the summary (None unless
+    the run succeeded) and the folder its results are in (``DIR.partial`` when it did not finish)."""
+
+    code: int
+    summary: Optional[dict]
+    folder: Path
+
+
+def load(source, overrides=None):
+    """A validated case from a case file's path or a dict, with ``overrides``: a dict of dotted or bare
+    keys (``{"physics.theta_deg": 25}``) or a list of ``"KEY=VALUE"`` strings. Raises CaseError."""
+    if isinstance(overrides, dict):
+        overrides = [f"{key}={_yaml_value(value)}" for key, value in overrides.items()]
+    if isinstance(source, dict):
+        import copy
+
+        raw = copy.deepcopy(source)
+        for assignment in overrides or ():
+            apply_override(raw, assignment)
+        return validate_case(raw, source="case dict")
+    case, _ = load_case(source, overrides or ())
+    return case
+
+
+def _yaml_value(value):
+    import yaml
+
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+def run(case, out_dir, max_dofs=None):
+    """Run a case (from :func:`load`, or a case file's path or a dict to load) into ``out_dir``;
+    returns a Result. A bad case raises CaseError before anything is written."""
+    case_file = str(case) if isinstance(case, (str, Path)) else "(python)"
+    if isinstance(case, (str, Path, dict)):
+        case = load(case)
+    code, summary = run_case(case, case.model_dump(mode="json"), case_file, Path(out_dir), max_dofs=max_dofs)
+    out = Path(out_dir)
+    return Result(code, summary, out if code == 0 else out.with_name(out.name + ".partial"))

@@ -1,0 +1,1 @@
+"""A minimal scene for the registry's test: one sub-package (this) and one register() line."""
