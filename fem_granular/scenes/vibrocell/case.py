@@ -191,7 +191,7 @@ class Case(Strict):
         if self.cell.dimension == 1 and not elastic:
             raise ValueError(f"cell.dimension = 1 needs elastic side walls (e_wall_left = e_wall_right = 1, got "
                              f"{self.walls.e_wall_left}, {self.walls.e_wall_right}): the 1D column has no walls")
-        column = self.cell.n_grains * math.pi / (6 * self.cell.width)
+        column = self.column_load
         if column >= 0.6 * self.cell.height:
             raise ValueError(f"cell.n_grains = {self.cell.n_grains} fills {column / self.cell.height:.0%} of the "
                              f"cell at random close packing: more than the cell of height {self.cell.height} holds")
@@ -208,3 +208,9 @@ class Case(Strict):
     def column_load(self):
         """Phi = integral of phi over the height, averaged over the width."""
         return self.cell.n_grains * math.pi / (6 * self.cell.width)
+
+    @property
+    def target_mass(self):
+        """int phi of the solved domain: N pi/6 per unit depth in the 2D cell, the column load Phi in the
+        1D column."""
+        return self.cell.n_grains * math.pi / 6 if self.dimension == 2 else self.column_load

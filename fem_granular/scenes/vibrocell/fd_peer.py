@@ -199,7 +199,7 @@ class FDPeer:
 
     # ---- set-up ---------------------------------------------------------------------------
     def target_mass(self):
-        return self.case.cell.n_grains * math.pi / 6 if self.dim == 2 else self.case.column_load
+        return self.case.target_mass
 
     def atmosphere(self, Theta0):
         """The FEM's initial state: isothermal atmosphere at rest, scaled to the grain count."""

@@ -123,7 +123,7 @@ class VibrocellProblem:
     # ---- state ---------------------------------------------------------------------------
     def target_mass(self):
         """int phi: N pi/6 in the 2D cell, the column load Phi in the 1D column."""
-        return self.case.cell.n_grains * math.pi / 6 if self.gdim == 2 else self.case.column_load
+        return self.case.target_mass
 
     def mass(self):
         return self.mesh.comm.allreduce(fem.assemble_scalar(self._mass_form))
