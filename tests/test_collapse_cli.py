@@ -60,3 +60,16 @@ def test_a_floor_blend_that_would_overflow_exits_2(cli, write_case, tmp_path):
     case = write_case({"scene": "collapse", "regularisation": {"eta_max": 1e20, "floor_exponent": 16}})
     assert_bad_case(cli, case, tmp_path / "out", ["regularisation", "eta_max = 1e+20", "floor_exponent = 16",
                                                   "overflows"])
+
+
+def test_a_run_that_ends_before_arrest_says_so(tmp_path):
+    """time.max_steps ends the march early: the summary says how it ended, not only that it did not arrest."""
+    from conftest import CASES
+
+    from fem_granular.run import load, run
+
+    result = run(load(CASES / "collapse" / "a0p5.yaml", {"time.max_steps": 3, "output.xdmf": False,
+                                                        "output.plots": False}), tmp_path / "short")
+    assert result.code == 0
+    assert result.summary["arrested"] is False and result.summary["finished_by"] == "max_steps"
+    assert result.summary["steps"] == 3

@@ -86,6 +86,7 @@ class Report:
             "scene": "collapse", "geometry": case.physics.geometry, "aspect_ratio": a,
             "runout": last["runout"], "final_height": last["height"], "final_height_axis": last["height_axis"],
             "t_stop": runner.t_stop, "arrested": runner.t_stop is not None, "t_final": last["t"],
+            "finished_by": "arrest" if runner.t_stop is not None else runner.stepper.finished_by,
             "t_front_stop": front_stop_time([row["t"] for row in runner.rows], [row["front"] for row in runner.rows]),
             "mass_drift": drift, "steps": runner.stepper.step, "rejected_steps": runner.stepper.rejected,
             "newton_iterations": runner.stepper.newton_iterations, "dofs": pb.dofs,

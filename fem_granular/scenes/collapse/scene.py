@@ -157,6 +157,9 @@ class CollapseRun:
                 "yield term's Jacobian is near singular in static zones (spec 5): raise regularisation.delta or "
                 "lower regularisation.eta_max") from error
         self.solve_s = time.perf_counter() - t0
+        if self.t_stop is None:  # the results are those of a flow still moving: say so where it is read
+            log.warning("collapse: not arrested: the run ended by %s at t = %.4g (summary: arrested false, "
+                        "finished_by %s)", self.stepper.finished_by, self.stepper.t, self.stepper.finished_by)
         return self
 
 
