@@ -118,6 +118,10 @@ def size_row(result):
     return row
 
 
+def _iterations(value):
+    return f"{value} its" if isinstance(value, int) or str(value).isdigit() else str(value)
+
+
 def chart(path, rows, fits):
     import matplotlib
 
@@ -200,10 +204,10 @@ def run(out_dir, quick=False, log=print):
               "## Linear-solver paths on the last Jacobian of each march", "",
               "| dofs | " + " | ".join(LINEAR_PATHS) + " |", "|" + "---|" * (1 + len(LINEAR_PATHS))]
     for r in rows:
-        cells = [f"{r.get(f'{name}: iterations', '-')} its, {r.get(f'{name}: seconds', float('nan')):.3g} s"
-                 for name in LINEAR_PATHS]
+        cells = [f"{_iterations(r.get(f'{name}: iterations', '-'))}, "
+                 f"{r.get(f'{name}: seconds', float('nan')):.3g} s" for name in LINEAR_PATHS]
         lines.append(f"| {r['dofs']} | " + " | ".join(cells) + " |")
-    lines += ["", "(\"no (n)\": not converged to 1e-8 in n iterations.)", "",
+    lines += ["", "(\"no (n)\": not converged to 1e-8 in n iterations; times from a cold start.)", "",
               f"## Against the viscosity contrast (h = {SIZES[1]:g} d; the case's eta_air is 5e-5)", "",
               "| eta_air | " + " | ".join(LINEAR_PATHS) + " |", "|" + "---|" * (1 + len(LINEAR_PATHS))]
     lines += [f"| {c['eta_air']:g} | " + " | ".join(str(c[f"{name}: iterations"]) for name in LINEAR_PATHS) + " |"
