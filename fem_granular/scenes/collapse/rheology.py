@@ -40,14 +40,20 @@ def inertial_number(gamma_dot, p_plus, d_star, phi):
     return gamma_dot * d_star / sqrt(phi * p_plus)
 
 
+def _jop_numerator(I, mu_s, mu_2, I_0, mu_inf=None):
+    """mu_s I_0 + mu_2 I (+ mu_inf I^2): Jop's mu(I) times (I_0 + I), the one place the law is written."""
+    numerator = mu_s * I_0 + mu_2 * I
+    return numerator if mu_inf is None else numerator + mu_inf * I * I
+
+
 def mu_jop(I, mu_s, mu_2, I_0):
     """mu(I) = mu_s + (mu_2 - mu_s) / (I_0/I + 1), written as (mu_s I_0 + mu_2 I)/(I_0 + I) (finite at I = 0)."""
-    return (mu_s * I_0 + mu_2 * I) / (I_0 + I)
+    return _jop_numerator(I, mu_s, mu_2, I_0) / (I_0 + I)
 
 
 def mu_barker_gray(I, mu_s, mu_2, I_0, alpha, mu_inf, I_1N, A_minus):
     """Barker & Gray 2017: sqrt(alpha / ln(A_-/I)) below I_1N, (mu_s I_0 + mu_2 I + mu_inf I^2)/(I_0 + I) above."""
-    high = (mu_s * I_0 + mu_2 * I + mu_inf * I * I) / (I_0 + I)
+    high = _jop_numerator(I, mu_s, mu_2, I_0, mu_inf) / (I_0 + I)
     low = sqrt(alpha / log(A_minus / minimum(maximum(I, 1e-300), I_1N)))  # (I <= I_1N keeps the log positive)
     return where_lt(I, I_1N, low, high)
 
@@ -55,8 +61,9 @@ def mu_barker_gray(I, mu_s, mu_2, I_0, alpha, mu_inf, I_1N, A_minus):
 def mu_prime_over_mu(I, mu_s, mu_2, I_0, mu_inf=0.0):
     """nu(I) = I mu'(I) / mu(I) of the high-I branch (NumPy only)."""
     I = np.asarray(I, dtype=float)
-    mu = (mu_s * I_0 + mu_2 * I + mu_inf * I * I) / (I_0 + I)
-    dmu = ((mu_2 + 2 * mu_inf * I) * (I_0 + I) - (mu_s * I_0 + mu_2 * I + mu_inf * I * I)) / (I_0 + I) ** 2
+    numerator = _jop_numerator(I, mu_s, mu_2, I_0, mu_inf)
+    mu = numerator / (I_0 + I)
+    dmu = ((mu_2 + 2 * mu_inf * I) * (I_0 + I) - numerator) / (I_0 + I) ** 2
     return I * dmu / mu, mu
 
 

@@ -13,6 +13,12 @@ ModelName = Literal["laminar", "zero_order", "first_order"]
 MODELS = typing.get_args(ModelName)
 
 
+def plane_components(theta_deg):
+    """{'sin_theta', 'cos_theta'} of the plane's inclination theta (degrees): gravity along and across it."""
+    theta = math.radians(float(theta_deg))
+    return {"sin_theta": math.sin(theta), "cos_theta": math.cos(theta)}
+
+
 class Physics(Strict):
     """Model choice and the dimensionless groups of (46)-(50); defaults are spec Table 1."""
 
@@ -44,8 +50,7 @@ class Physics(Strict):
         """Plain floats of every parameter the closures use (with sin/cos of theta), as ``p``."""
         values = self.model_dump(exclude={"model"})
         values.update(overrides)
-        theta = math.radians(values["theta_deg"])
-        return SimpleNamespace(**values, sin_theta=math.sin(theta), cos_theta=math.cos(theta))
+        return SimpleNamespace(**values, **plane_components(values["theta_deg"]))
 
     @model_validator(mode="after")
     def _packing_order(self):

@@ -4,7 +4,6 @@ Parameters live in ``fem.Constant`` objects, so continuation and figure families
 without recompiling a form.
 """
 
-import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -13,6 +12,7 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from fem_granular.scenes.incline import closures as c
+from fem_granular.scenes.incline.case import plane_components
 from fem_granular.scenes.incline.forms import FIELDS, Fields, plane_slope_T, surface_slope_T, weak_form
 from fem_granular.solve import NonlinearSolver
 
@@ -87,8 +87,7 @@ class InclineProblem:
     def set(self, **values):
         """Change parameters (Constants, no recompilation); theta_deg brings its sin and cos along."""
         if "theta_deg" in values:
-            theta = math.radians(float(values["theta_deg"]))
-            values = {**values, "sin_theta": math.sin(theta), "cos_theta": math.cos(theta)}
+            values = {**values, **plane_components(values["theta_deg"])}
         for k, v in values.items():
             getattr(self.p, k).value = float(v)
         self.refresh_plane_values()

@@ -20,7 +20,6 @@ This module must not import dolfinx.
 from __future__ import annotations
 
 import copy
-import math
 import time
 import types
 from dataclasses import dataclass, field
@@ -30,7 +29,7 @@ import numpy as np
 from scipy.integrate import solve_bvp, solve_ivp
 
 from fem_granular.scenes.incline import closures as cl
-from fem_granular.scenes.incline.case import MODELS, Physics
+from fem_granular.scenes.incline.case import MODELS, Physics, plane_components
 
 #: State components per model, in the order used by the first-order system.
 STATE = {
@@ -74,8 +73,8 @@ def with_parameter(p: Any, name: str, value: float) -> Any:
     q = copy.copy(p)
     setattr(q, name, float(value))
     if name == "theta_deg":
-        theta = math.radians(float(value))
-        q.sin_theta, q.cos_theta = math.sin(theta), math.cos(theta)
+        for key, component in plane_components(value).items():
+            setattr(q, key, component)
     return q
 
 
