@@ -20,7 +20,7 @@ from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.levelset import ConservativeLevelSet
 from fem_granular.scenes.collapse.markers import MarkerInterface, barycentric
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
-from fem_granular.scenes.collapse.rheology import barker_gray_constants, inertial_number, pressure_floor, stop_friction
+from fem_granular.scenes.collapse.rheology import barker_gray_constants, regularised_inertial_number, stop_friction
 from fem_granular.scenes.collapse.size import mesh_sizes
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
@@ -206,8 +206,7 @@ class Diagnostics:
         dx = pb.dx
         core = ufl.conditional(ufl.gt(psi, 0.5), 1.0, 0.0)
         s = forms.clamp01(psi)
-        p_plus = pressure_floor(pb.pressure, pb.p.p_min)
-        I = inertial_number(ufl.sqrt(geom.gamma_dot_sq(u) + pb.p.delta ** 2), p_plus, pb.p.d_star, pb.p.phi)
+        I = regularised_inertial_number(geom.gamma_dot_sq(u), pb.pressure, pb.p)
         eta_mu = pb.eta_g
         forms_ = {
             "volume": psi * w * dx,

@@ -13,7 +13,7 @@ from fem_granular.scenes.collapse.case import lube_runout
 from fem_granular.scenes.collapse.dcm import compare, dcm_deposit
 from fem_granular.scenes.collapse.deposit import front_stop_time, mean_thickness, rim_slope
 from fem_granular.scenes.collapse.regimes import collapse_regimes
-from fem_granular.scenes.collapse.rheology import friction, inertial_number, pressure_floor
+from fem_granular.scenes.collapse.rheology import friction, regularised_inertial_number
 
 
 def laws(a, geometry="axisymmetric"):
@@ -41,8 +41,7 @@ class Report:
         """Hook the XDMF writer and the profile snapshots to the run's frames."""
         pb = runner.problem
         geom = pb.geom
-        p_plus = pressure_floor(pb.pressure, pb.p.p_min)
-        I = inertial_number(ufl.sqrt(geom.gamma_dot_sq(pb.u) + pb.p.delta ** 2), p_plus, pb.p.d_star, pb.p.phi)
+        I = regularised_inertial_number(geom.gamma_dot_sq(pb.u), pb.pressure, pb.p)
         core = forms.clamp01(pb.psi)
         if self.case.output.xdmf:
             fields = {"velocity": ufl.as_vector((pb.u[0], pb.u[1])), "pressure": pb.pressure, "psi": pb.psi,

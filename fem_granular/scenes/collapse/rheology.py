@@ -46,6 +46,13 @@ def _jop_numerator(I, mu_s, mu_2, I_0, mu_inf=None):
     return numerator if mu_inf is None else numerator + mu_inf * I * I
 
 
+def regularised_inertial_number(gamma_dot_sq, pressure, p):
+    """I_delta = sqrt(|gamma_dot|^2 + delta^2) d* / sqrt(phi p_+), the inertial number the regularised
+    viscosity sees, from the case's parameter set ``p`` (UFL): the diagnostics' and the fields' I."""
+    p_plus = pressure_floor(pressure, p.p_min)
+    return inertial_number(sqrt(gamma_dot_sq + p.delta ** 2), p_plus, p.d_star, p.phi)
+
+
 def mu_jop(I, mu_s, mu_2, I_0):
     """mu(I) = mu_s + (mu_2 - mu_s) / (I_0/I + 1), written as (mu_s I_0 + mu_2 I)/(I_0 + I) (finite at I = 0)."""
     return _jop_numerator(I, mu_s, mu_2, I_0) / (I_0 + I)
