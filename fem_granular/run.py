@@ -3,7 +3,7 @@
     from fem_granular.run import load, run
     case = load("cases/vibrocell/column_V3_gd.yaml", {"base.V_star": 4.0})
     result = run(case, "results/column_V4")   # -> Result(code, summary, folder)
-    result.summary["members"][0]["phi_peak"]
+    result.summary["phi_peak"]
 
 ``run_case`` is the command line's own entry (exit codes, signals, restarts); :func:`run` is the same
 run for a script or a notebook: it returns instead of exiting, and raises nothing for a failed solve
@@ -22,8 +22,8 @@ from typing import Optional
 
 from mpi4py import MPI
 
-from fem_granular.case import CaseError, load_case, validate_case
-from fem_granular.case.loader import apply_override
+from fem_granular.case import CaseError, load_case
+from fem_granular.case.loader import case_from_dict
 from fem_granular.errors import FemGranularError
 from fem_granular.scenes import get as get_scene
 
@@ -127,14 +127,7 @@ def load(source, overrides=None):
     keys (``{"physics.theta_deg": 25}``) or a list of ``"KEY=VALUE"`` strings. Raises CaseError."""
     if isinstance(overrides, dict):
         overrides = [f"{key}={_yaml_value(value)}" for key, value in overrides.items()]
-    if isinstance(source, dict):
-        import copy
-
-        raw = copy.deepcopy(source)
-        for assignment in overrides or ():
-            apply_override(raw, assignment)
-        return validate_case(raw, source="case dict")
-    case, _ = load_case(source, overrides or ())
+    case, _ = (case_from_dict if isinstance(source, dict) else load_case)(source, overrides or ())
     return case
 
 

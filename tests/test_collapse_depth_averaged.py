@@ -76,8 +76,11 @@ def test_a_pile_at_its_wall_is_refused_and_the_case_box_widened():
     from fem_granular.scenes.collapse.depth_averaged import BoxTooSmall
     from fem_granular.scenes.collapse.report import run_depth_averaged
 
-    with pytest.raises(BoxTooSmall, match="far wall"):
+    from fem_granular.errors import FemGranularError
+
+    with pytest.raises(BoxTooSmall, match="far wall") as error:
         DepthAveraged(2.0, 0.4, 0.7, 0.3, 0.05, 0.6, width=2.0).run(t_end=8.0)
+    assert isinstance(error.value, FemGranularError)  # a failed run (exit 3), not an internal error
     out = run_depth_averaged(_case("physics.aspect_ratio=8"))
     assert out["r"][-1] > 1.0 + 2.5 * 4.53 + 1.0  # widened at least once
     assert np.all(out["h"][-10:] == 0.0) and out["runout"] > 0

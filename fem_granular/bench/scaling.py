@@ -54,9 +54,7 @@ def linear_paths(solver, paths=LINEAR_PATHS):
     seconds, relative_residual}] (collective)."""
     from petsc4py import PETSc
 
-    x = solver.w.x.petsc_vec.copy()
-    solver._residual(x, solver.b)
-    solver._assemble_jacobian(None, x, solver.A, solver.A)
+    A, b = solver.linearise()
     rows = []
     for k, (name, options) in enumerate(paths.items()):
         prefix = f"fg_linear{k}_"
@@ -65,22 +63,21 @@ def linear_paths(solver, paths=LINEAR_PATHS):
             db[prefix + key] = value
         ksp = PETSc.KSP().create(solver.comm)
         ksp.setOptionsPrefix(prefix)
-        ksp.setOperators(solver.A)
+        ksp.setOperators(A)
         ksp.setFromOptions()
-        dx = solver.b.duplicate()
+        dx = b.duplicate()
         t0 = time.perf_counter()
-        ksp.solve(solver.b, dx)
+        ksp.solve(b, dx)
         seconds = time.perf_counter() - t0
-        r = solver.b.duplicate()
-        solver.A.mult(dx, r)
-        r.axpy(-1.0, solver.b)
+        r = b.duplicate()
+        A.mult(dx, r)
+        r.axpy(-1.0, b)
         rows.append({"path": name, "iterations": ksp.getIterationNumber(), "reason": int(ksp.getConvergedReason()),
-                     "seconds": seconds, "relative_residual": r.norm() / solver.b.norm()})
+                     "seconds": seconds, "relative_residual": r.norm() / b.norm()})
         for key in options:
             db.delValue(prefix + key)
         for obj in (ksp, dx, r):
             obj.destroy()
-    x.destroy()
     return rows
 
 
@@ -112,10 +109,14 @@ def size_row(result):
     for label, keys in COST_PARTS:
         row[f"{label} per iteration [s]"] = sum(b[k] for k in keys) / newton
     for path in result.get("linear_paths", []):
-        converged = path["reason"] > 0
-        row[f"{path['path']}: iterations"] = path["iterations"] if converged else f"no ({path['iterations']})"
+        row[f"{path['path']}: iterations"] = iterations_label(path)
         row[f"{path['path']}: seconds"] = path["seconds"]
     return row
+
+
+def iterations_label(path):
+    """A path's iteration count when it converged, "no (n)" when it stopped at n iterations unconverged."""
+    return path["iterations"] if path["reason"] > 0 else f"no ({path['iterations']})"
 
 
 def _iterations(value):
@@ -160,6 +161,12 @@ def chart(path, rows, fits):
 
 
 def run(out_dir, quick=False, log=print):
+    from mpi4py import MPI
+
+    from fem_granular.case import CaseError
+
+    if MPI.COMM_WORLD.size > 1:  # (scale_out starts its serial jobs itself; it cannot inside an MPI job)
+        raise CaseError("bench scaling runs each mesh as its own serial process: run it without mpirun")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     t_start, load = time.perf_counter(), load_average()
@@ -176,8 +183,8 @@ def run(out_dir, quick=False, log=print):
     for eta in ETA_AIR[1:3] if quick else ETA_AIR:
         (result,) = scale_out(["collapse", 1.0, SIZES[1], 4 if quick else STEPS, "--case", CASE, "--linear",
                                "--set", f"two_phase.eta_air={eta}"], ranks=(1,), log=log)
-        contrast.append({"eta_air": eta, **{f"{p['path']}: iterations": p["iterations"] if p["reason"] > 0
-                                            else f"no ({p['iterations']})" for p in result["linear_paths"]}})
+        contrast.append({"eta_air": eta, **{f"{p['path']}: iterations": iterations_label(p)
+                                            for p in result["linear_paths"]}})
     rows = [size_row(r) for r in results]
     write_rows(out_dir / "scaling.csv", rows)
     dofs = [r["dofs"] for r in rows]

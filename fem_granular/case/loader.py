@@ -247,7 +247,13 @@ def load_case(path, overrides=()):
         raise CaseError(f"{path}: not valid YAML ({_yaml_problem(error)})") from None
     if not isinstance(raw, dict):
         raise CaseError(f"{path}: a case file must be a YAML mapping")
+    return case_from_dict(raw, overrides, source=str(path))
+
+
+def case_from_dict(raw, overrides=(), source="case dict"):
+    """Override (``KEY=VALUE`` strings) and validate a case given as a dict, which is left unchanged.
+    Returns (case, the raw dict as resolved)."""
     raw = copy.deepcopy(raw)
     for assignment in overrides:
         apply_override(raw, assignment)
-    return validate_case(raw, source=str(path)), raw
+    return validate_case(raw, source=source), raw

@@ -1,13 +1,14 @@
 """Problem-size guard: estimate cells, dofs and memory from a case alone, and refuse what will not fit.
 
 Each scene has ``<its package>.size.estimate_size(case)`` (cheap arithmetic, no mesh, no dolfinx;
-``fem_granular.scenes.Scene.estimate_size``); :func:`check_size` compares its estimate with a dof limit (``--max-dofs``), with the
-machine's physical memory and with an absolute cell bound, and raises :class:`CaseError` (exit 2)
-with one line naming the keys that set the size.
+``fem_granular.scenes.Scene.estimate_size``); :func:`check_size` compares its estimate with a dof
+limit (``--max-dofs``), with the machine's physical memory and with an absolute cell bound, and
+raises :class:`CaseError` (exit 2) with one line naming the keys that set the size.
 
 Memory model (:func:`lu_bytes`): peak resident set of a serial run on the MUMPS LU path,
-``base + c * dofs^alpha`` per scene (``Scene.memory`` in the registry), fitted to peak RSS (``/usr/bin/time -v``, dolfinx 0.11 wheel,
-MUMPS, 1 rank; MB = 10^6 B) of short runs through ``python -m fem_granular run``:
+``base + c * dofs^alpha`` per scene (``Scene.memory`` in the registry), fitted to peak RSS
+(``/usr/bin/time -v``, dolfinx 0.11 wheel, MUMPS, 1 rank; MB = 10^6 B) of short runs through
+``python -m fem_granular run``:
 
 - vibrocell (walls_V3_gd.yaml, mode transient, two steps; P1 l, P2^2 u, P1 th on quadrilaterals),
   cells_x x cells_y = 8x32, 32x128, 64x256, 96x384: 2 804, 41 924, 165 764, 371 524 dofs,

@@ -1,7 +1,8 @@
 """One sub-package per scene, and the registry every consumer reads the scenes from.
 
 A scene is a sub-package with three modules: ``case`` (its schema, a pydantic model ``Case`` whose
-``scene`` field is the scene's name), ``size`` (``estimate_size(case)``: cells, dofs and the keys
+``scene`` field is the scene's name and which holds the shared ``solver`` and ``output`` blocks of
+``case.blocks``: ``run.run_case`` reads them), ``size`` (``estimate_size(case)``: cells, dofs and the keys
 that set them, from the case alone, for the size guard) and ``scene`` (``run(case, run_dir) -> dict``
 of scalar results, writing its fields and tables through ``run_dir``). Optional: a bench module
 ``fem_granular.bench.<name>`` and a stability map ``fem_granular.stability.<name>``, each with

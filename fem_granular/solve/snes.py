@@ -317,6 +317,17 @@ class NonlinearSolver:
         rtol, atol = self.snes.getTolerances()[:2]
         return self.residuals[-1] <= max(atol, rtol * self.residuals[0])
 
+    def linearise(self):
+        """Assemble F and its Jacobian at the current ``w`` into ``self.b`` and ``self.A`` (Dirichlet rows
+        as in a Newton step) and return (A, b), for studies of the linear solve outside SNES."""
+        x = self.w.x.petsc_vec.copy()
+        try:
+            self._residual(x, self.b)
+            self._assemble_jacobian(None, x, self.A, self.A)
+        finally:
+            x.destroy()
+        return self.A, self.b
+
     def residual_norm(self):
         """|F(w)| at the current ``w`` (Dirichlet rows as in the solve), without solving."""
         t0 = time.perf_counter()

@@ -157,7 +157,7 @@ class TimeStepper:
         self.checkpoint = checkpoint
         self.field_names = field_names
         self.dt_peak = 0.0  # the largest accepted dt, for the stall guard (a restarted run starts it afresh)
-        self._low = None  # (attempts, wall time, t) since dt fell below TRANSIENT_COLLAPSE of dt_peak
+        self._low = None  # [attempts, wall time, t, rejected] since dt fell below TRANSIENT_COLLAPSE of dt_peak
         self._last_failure = None
         if checkpoint is not None:
             checkpoint.attach(self)
@@ -202,9 +202,7 @@ class TimeStepper:
         attempts, since, t_since, rejected_since = self._low
         if attempts < TRANSIENT_STALL_ATTEMPTS and not (attempts >= 20 and now - since >= TRANSIENT_STALL_SECONDS):
             return
-        steady_residual_norm(self.solver, self.history)  # which equation is out of balance, into solver.b
-        shares = ", ".join(f"{name} {norm:.2e}" for name, norm in
-                           residual_shares(self.solver, self.history, self.field_names))
+        shares = residual_by_field(self.solver, self.history, self.field_names)
         raise SteppingError(
             f"time stepping: stagnated at t = {self.t:.6g} (step {self.step}): dt stayed below "
             f"{TRANSIENT_COLLAPSE:g} of its peak {self.dt_peak:.3g} for {attempts} attempts "
@@ -303,6 +301,14 @@ def residual_shares(solver, history, names=None):
     return sorted(parts, key=lambda part: -part[1])
 
 
+def residual_by_field(solver, history, names=None, residual_norm=None):
+    """"density 1.2e-06, velocity ..." of the steady residual at the current state (``residual_norm``,
+    default :func:`steady_residual_norm`, leaves it in ``solver.b``): which equation is out of balance,
+    for a stall's diagnosis. Collective."""
+    (residual_norm or (lambda: steady_residual_norm(solver, history)))()
+    return ", ".join(f"{name} {norm:.2e}" for name, norm in residual_shares(solver, history, names))
+
+
 def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, growth=(1.2, 4.0),
                      residual_norm=None, on_step=None, context_name="pseudo-time", inner_rtol=1e-6,
                      field_names=None):
@@ -339,8 +345,7 @@ def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, resi
     best, best_at, dt_peak = r, 0, dt
 
     def stuck(why):
-        residual_norm()  # the steady residual of the last accepted state, into solver.b
-        shares = ", ".join(f"{name} {norm:.2e}" for name, norm in residual_shares(solver, history, field_names))
+        shares = residual_by_field(solver, history, field_names, residual_norm)
         return SteppingError(f"{context_name}: stagnated after {steps} steps ({rejected} rejected): {why}; steady "
                              f"residual {r:.3e} (best {best:.3e} at attempt {best_at}, tolerance {tol:.1e}), dt = "
                              f"{dt:.3g} (peak {dt_peak:.3g}); residual by field: {shares}", kind="stagnated",

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from fem_granular.errors import AdmissibilityError
 from fem_granular.scenes.collapse.case import lube_runout
 from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.rheology import friction, mu_jop, parameters
@@ -28,8 +29,8 @@ WALL_CELLS = 10
 """Grains in the last this many cells end the run (BoxTooSmall)."""
 
 
-class BoxTooSmall(RuntimeError):
-    """The grains reached the model's far wall: its runout would be the box's, not the flow's."""
+class BoxTooSmall(AdmissibilityError):
+    """The grains reached the model's far wall: its runout would be the box's, not the flow's (exit 3)."""
 
 
 def _minmod(a, b):

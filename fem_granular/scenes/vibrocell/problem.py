@@ -171,7 +171,8 @@ class VibrocellProblem:
 
     def set_uniform(self, Theta0):
         """Uniform density at Theta0, at rest, with the exact grain count."""
-        self.set_state(lambda y: self.density_unknown(1.0 + 0 * y), lambda y: self.temperature_unknown(Theta0 + 0 * y))
+        self.set_state(lambda y: self.density_unknown(1.0 + 0 * y),
+                       lambda y: self.temperature_unknown(Theta0 + 0 * y))
 
     def field(self, index):
         """A collapsed copy of one component's unknown (0: l, 1: u, 2: th; ``density``/``temperature``

@@ -112,8 +112,8 @@ class DiluteStar:
 
 
 def dilute_star(alpha: float) -> DiluteStar:
-    """The dilute star coefficients of the shared closure module ``closures.brey`` (spec 3.2), as
-    :func:`dilute_column` uses them."""
+    """The dilute star coefficients (Brey, Dufty, Kim & Santos 1998, Phys. Rev. E 58, 4638) of the shared
+    closure module ``closures.brey``, as :func:`dilute_column` uses them."""
     a = float(alpha)
     return DiluteStar(
         a,

@@ -305,15 +305,24 @@ def run(case, run_dir):
     return report.write_steady(case, [member], run_dir, time.perf_counter() - t0, history=history)
 
 
-def solve_transient(case, comm, run_dir):
-    """Time-dependent run from the initial atmosphere on the shared BDF2/BE stepper."""
-    problem = VibrocellProblem(case, comm=comm, petsc_options=dict(case.solver.petsc_options))
+def set_initial_state(problem):
+    """The transient's start, ``initial.profile``: the 1D column extruded, a uniform density or the
+    isothermal atmosphere."""
+    case = problem.case
     if case.initial.profile == "column":
         set_column_state(problem)
     elif case.initial.profile == "uniform":
         problem.set_uniform(initial_temperature(case))
     else:
         problem.set_atmosphere(initial_temperature(case))
+
+
+def solve_transient(case, comm, run_dir):
+    """Time-dependent run on the shared BDF2/BE stepper from ``initial.profile`` (or a checkpoint)."""
+    problem = VibrocellProblem(case, comm=comm, petsc_options=dict(case.solver.petsc_options))
+    checkpoint = Checkpointer.for_run(run_dir, case)
+    if checkpoint is None or not checkpoint.resuming:  # (a resumed run's state comes from its checkpoint)
+        set_initial_state(problem)
     tr = case.transient
     rows = []
     s = problem.state
@@ -328,7 +337,6 @@ def solve_transient(case, comm, run_dir):
             raise AdmissibilityError(f"transient: inadmissible state at t = {t:.6g} (step {step}): {reason}")
 
     control = StepControl(dt=tr.dt, dt_max=tr.dt_max, adaptive=tr.adaptive, dt_min=tr.dt * 1e-6)
-    checkpoint = Checkpointer.for_run(run_dir, case)
     stepper = TimeStepper(problem.solver, problem.history, control, tr.scheme, t_end=tr.t_end, on_step=on_step,
                           progress=Progress(log, "vibrocell", every=max(1, tr.output_every)), checkpoint=checkpoint,
                           field_names=FIELD_NAMES)
