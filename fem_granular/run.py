@@ -2,8 +2,8 @@
 
     from fem_granular.run import load, run
     case = load("cases/vibrocell/column_V3_gd.yaml", {"base.V_star": 4.0})
-    result = run(case, "results/column_V4")   # -> Result(code, summary, folder)
-    result.summary["phi_peak"]
+    result = run(case, "results/column_V4")   # -> Result(code, summary, folder, fields)
+    result.summary["phi_peak"], result.fields["phi"]   # a scalar; a dolfinx Function (P1)
 
 ``run_case`` is the command line's own entry (exit codes, signals, restarts); :func:`run` is the same
 run for a script or a notebook: it returns instead of exiting, and raises nothing for a failed solve
@@ -16,7 +16,7 @@ Exit codes: 0 success, 2 bad case (nothing written), 3 a solve failed or its res
 import logging
 import shlex
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
 
@@ -120,6 +120,11 @@ class Result:
     code: int
     summary: Optional[dict]
     folder: Path
+    fields: dict = field(default_factory=dict)
+    """The fields of the last frame written to XDMF (the end state; the incline: the last figure point),
+    as dolfinx Functions on this rank's part of the mesh: name -> Function for ``fields.xdmf``, and
+    ``"<stem>/<name>"`` for the other files (a vibrocell family's ``fields_<closure>.xdmf``). Empty when
+    ``output.xdmf`` is off or the run failed."""
 
 
 def load(source, overrides=None):
@@ -143,6 +148,11 @@ def run(case, out_dir, max_dofs=None):
     case_file = str(case) if isinstance(case, (str, Path)) else "(python)"
     if isinstance(case, (str, Path, dict)):
         case = load(case)
-    code, summary = run_case(case, case.model_dump(mode="json"), case_file, Path(out_dir), max_dofs=max_dofs)
+    from fem_granular.output.fields import collect_fields  # (dolfinx: only when a run starts)
+
+    with collect_fields() as files:
+        code, summary = run_case(case, case.model_dump(mode="json"), case_file, Path(out_dir), max_dofs=max_dofs)
     out = Path(out_dir)
-    return Result(code, summary, out if code == 0 else out.with_name(out.name + ".partial"))
+    fields = {} if code else {(name if stem == "fields" else f"{stem}/{name}"): f
+                              for stem, functions in files.items() for name, f in functions.items()}
+    return Result(code, summary, out if code == 0 else out.with_name(out.name + ".partial"), fields)

@@ -15,13 +15,12 @@ import h5py
 import numpy as np
 
 from fem_granular.case.loader import load_case
-from fem_granular.scenes.collapse.problem import rheology_values
-from fem_granular.scenes.collapse.rheology import parameters, pressure_floor, viscosity_floor
+from fem_granular.scenes.collapse.rheology import parameter_values, parameters, pressure_floor, viscosity_floor
 
 
 def main(run):
     case, _ = load_case(f"{run}/case.yaml")
-    values = rheology_values(case)  # the run's own d*, phi, p_min and eta_min
+    values = parameter_values(case.physics, case.regularisation)  # the run's own d*, phi, p_min and eta_min
     d_star, phi, p_min = values["d_star"], values["phi"], values["p_min"]
     floor = parameters(**values)  # the floor's form and eta_min
     axisymmetric = case.physics.geometry == "axisymmetric"

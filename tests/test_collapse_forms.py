@@ -140,8 +140,8 @@ def pipe_flow(nr, kind, delta=1e-2, length=0.25):
     msh = mesh.create_rectangle(COMM, [[0.0, 0.0], [1.0, length]], [nr, max(1, nr // 4)])
     P = pipe_pressure(kind)
     values = dict(**JOP, d_star=0.05, phi=0.6, delta=delta, p_min=1e-8, eta_max=1e8, cap_exponent=1.0,
-                  floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0, I_1N=0.02, A_minus=3e3)
-    p = constants(msh, values, "jop")
+                  floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0, law="jop")
+    p = constants(msh, rh.derived(values))
     geom = forms.Geometry(msh, kind)
     W = taylor_hood(msh)
     w = fem.Function(W)
@@ -166,7 +166,7 @@ def pipe_flow(nr, kind, delta=1e-2, length=0.25):
     uh = w.sub(0).collapse()
     r_nodes = uh.function_space.tabulate_dof_coordinates()[:, 0]
     nodal = uh.x.array.reshape(-1, 2)
-    exact = rh.vertical_pipe(r_nodes, kind, P, rh.parameters(law="jop", **values))
+    exact = rh.vertical_pipe(r_nodes, kind, P, rh.parameters(**values))
     error = np.abs(np.c_[nodal[:, 0], nodal[:, 1] - exact]).max(initial=0.0)
     scale = np.abs(exact).max(initial=0.0)
     return COMM.allreduce(error, op=MPI.MAX) / COMM.allreduce(scale, op=MPI.MAX), its
@@ -191,8 +191,8 @@ def incline_layer(theta_deg, nz, delta=1e-5, length=0.25, nx=2, d_star=0.05):
     msh = mesh.create_rectangle(COMM, [[0.0, 0.0], [length, 1.0]], [nx, nz])
     theta = np.radians(theta_deg)
     values = dict(**JOP, d_star=d_star, phi=0.6, delta=delta, p_min=1e-8, eta_max=1e8, cap_exponent=1.0,
-                  floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0, I_1N=0.02, A_minus=3e3)
-    p = constants(msh, values, "jop")
+                  floor_exponent=1.0, floor="lagree", eta_min=0.0, alpha=1.9, mu_inf=0.0, law="jop")
+    p = constants(msh, rh.derived(values))
     geom = forms.Geometry(msh, "planar")
     W = taylor_hood(msh)
     w = fem.Function(W)

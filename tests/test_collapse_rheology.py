@@ -4,8 +4,6 @@ The spec's [C] numbers (section 2.1 well-posed ranges, Barker-Gray A_-, section 
 re-derived here from the formulas, so a test fails if either the code or the spec's arithmetic is off.
 """
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 import ufl
@@ -13,6 +11,7 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from fem_granular.scenes.collapse import rheology as rh
+from fem_granular.scenes.collapse.problem import constants
 
 JOP = dict(mu_s=np.tan(np.radians(20.9)), mu_2=np.tan(np.radians(32.76)), I_0=0.279)
 SEED = dict(mu_s=0.4, mu_2=0.7, I_0=0.3)
@@ -35,7 +34,7 @@ def test_pressure_floor_is_smooth_positive_and_exact_far_above_the_floor():
 
 
 def test_mu_of_I_limits_and_midpoint():
-    mu = lambda I: rh.mu_jop(I, **SEED)
+    mu = lambda I: rh.jop.mu(I, **SEED)
     assert mu(0.0) == pytest.approx(0.4)
     assert mu(SEED["I_0"]) == pytest.approx(0.55)
     assert mu(1e9) == pytest.approx(0.7, rel=1e-8)
@@ -50,7 +49,7 @@ def test_unregularised_viscosity_gives_stress_invariant_mu_p():
     pressure = np.array([0.5, 0.1, 1.0, 0.02])
     eta = rh.viscosity(gd ** 2, pressure, p)
     I = gd * p.d_star / np.sqrt(p.phi * pressure)
-    np.testing.assert_allclose(eta * gd, rh.mu_jop(I, **SEED) * pressure, rtol=1e-9)
+    np.testing.assert_allclose(eta * gd, rh.jop.mu(I, **SEED) * pressure, rtol=1e-9)
 
 
 def test_cap_floor_and_regularisation_act_where_they_should():
@@ -127,7 +126,7 @@ def test_barker_gray_constants_and_continuity():
     assert I1 == pytest.approx(0.0194, rel=0.005) and A == pytest.approx(2.98e3, rel=0.005)
     I1, A = rh.barker_gray_constants(**JOP, alpha=1.9, mu_inf=0.05)
     assert I1 == pytest.approx(0.01917, rel=1e-3) and A == pytest.approx(2.968e3, rel=1e-3)
-    mu = lambda I: rh.mu_barker_gray(I, **JOP, alpha=1.9, mu_inf=0.05, I_1N=I1, A_minus=A)
+    mu = lambda I: rh.barker_gray.mu(I, **JOP, alpha=1.9, mu_inf=0.05, I_1N=I1, A_minus=A)
     assert mu(I1 * (1 - 1e-9)) == pytest.approx(mu(I1 * (1 + 1e-9)), rel=1e-6)
     # mu -> 0 as I -> 0 (logarithmically): the regularised material creeps under any stress
     assert mu(1e-12) < 0.65 * JOP["mu_s"] and mu(1e-200) < 0.1
@@ -153,7 +152,7 @@ def test_bagnold_profile_satisfies_mu_of_I_balance():
     _, p, _ = rh.bagnold(z, 1.0, theta, **JOP, d_star=0.05, phi=0.6)
     shear = (u_plus - u_minus) / (2 * eps)
     I_local = rh.inertial_number(shear, p, 0.05, 0.6)
-    np.testing.assert_allclose(rh.mu_jop(I_local, **JOP), np.tan(theta), rtol=2e-3)
+    np.testing.assert_allclose(rh.jop.mu(I_local, **JOP), np.tan(theta), rtol=2e-3)
 
 
 @pytest.mark.parametrize("geometry, k", [("axisymmetric", 0.5), ("planar", 1.0)])
@@ -185,10 +184,27 @@ def test_ufl_and_numpy_give_the_same_viscosity():
     msh = mesh.create_unit_square(MPI.COMM_SELF, 1, 1)
     for law, floor in (("jop", "lagree"), ("barker_gray", "lagree"), ("jop", "bagnold")):
         p = params(law, delta=1e-3, p_min=1e-3, eta_max=50.0, cap_exponent=2.0, eta_min=0.01, floor=floor)
-        c = SimpleNamespace(**{k: (fem.Constant(msh, float(v)) if isinstance(v, float) else v)
-                               for k, v in vars(p).items()})
-        c.cap_exponent, c.floor_exponent = 2.0, 1.0  # exponents stay numbers, as in problem.constants
+        c = constants(msh, vars(p))  # the forms' namespace of fem.Constant
         for gd2, pr in ((1e-8, 0.3), (0.04, 0.05), (4.0, 1.2), (1e-3, -0.01)):
             expr = rh.viscosity(ufl.as_ufl(gd2), ufl.as_ufl(pr), c)
             value = fem.assemble_scalar(fem.form(expr * ufl.dx(domain=msh)))
             assert value == pytest.approx(float(rh.viscosity(gd2, pr, p)), rel=1e-12), (law, gd2, pr)
+
+
+def test_every_registered_law_is_one_module_with_the_whole_interface():
+    """The case's allowed laws are the registry's; each law gives mu(I), eta = mu(I_delta) p_+/g_delta and
+    its constants, so a new law is one module plus its name in rheology.LAWS."""
+    from typing import get_args
+
+    from fem_granular.scenes.collapse.case import Physics
+
+    assert set(get_args(Physics.model_fields["law"].annotation)) == set(rh.LAWS)
+    g, P = np.array([1e-4, 0.3, 5.0]), np.array([0.2, 0.5, 1.0])
+    for name, law in rh.LAWS.items():
+        assert law.NAME == name and isinstance(law.WELL_POSED_AT_LOW_I, bool) and law.SUMMARY.startswith(name)
+        p = params(name)
+        plus = rh.pressure_floor(P, p.p_min)
+        I = rh.inertial_number(g, plus, p.d_star, p.phi)
+        np.testing.assert_allclose(law.viscosity(g, plus, p) * g, law.friction(I, p) * plus, rtol=1e-12)
+    with pytest.raises(KeyError, match="known: jop, barker_gray"):
+        rh.get_law("pouliquen")

@@ -25,7 +25,7 @@ def test_static_friction_follows_the_seeded_column():
     assert np.allclose(values[inside], stop_friction(1.0, ph.mu_s, ph.mu_2, L), atol=2e-3)
     assert np.allclose(values[outside], ph.mu_2)
     # a layer half as thick (the markers carry half the volume) holds more friction
-    pb.markers.volume *= 0.5
+    pb.interface.volume *= 0.5
     pb.update_static_friction()
     assert pb.mu_static.x.array[inside].mean() == pytest.approx(stop_friction(0.5, ph.mu_s, ph.mu_2, L), abs=2e-3)
 

@@ -4,6 +4,8 @@
 import json
 
 import pytest
+from dolfinx import fem
+from mpi4py import MPI
 
 from fem_granular import scenes
 from fem_granular.case import CaseError
@@ -47,6 +49,11 @@ def test_python_api_runs_a_scene_case_with_overrides(tmp_path):
     assert json.loads((result.folder / "summary.json").read_text())["case"]["base"]["V_star"] == 3.5
     # a hotter base (V* = 3.5 against the case's 3) lifts the bed: the calibrated V* = 3 column peaks at 6.6
     assert result.summary["phi_peak_height"] > 6.6 and 0 < result.summary["phi_peak"] < 0.3
+    # the end state comes back as dolfinx Functions, the XDMF file's fields
+    phi = result.fields["phi"]
+    assert isinstance(phi, fem.Function) and set(result.fields) >= {"phi", "Theta"}
+    peak = phi.function_space.mesh.comm.allreduce(phi.x.array.max(), op=MPI.MAX)
+    assert peak == pytest.approx(result.summary["phi_peak"], rel=1e-2)
 
 
 def test_python_api_reports_a_failed_run_as_the_command_line_does(tmp_path):
@@ -56,4 +63,4 @@ def test_python_api_reports_a_failed_run_as_the_command_line_does(tmp_path):
     result = run(CASES / "vibrocell" / "walls_V3_brey.yaml", tmp_path / "b1")
     assert result.code == 3 and result.summary is None
     assert result.folder == tmp_path / "b1.partial" and (result.folder / "FAILED.txt").exists()
-    assert not (tmp_path / "b1").exists()
+    assert not (tmp_path / "b1").exists() and result.fields == {}

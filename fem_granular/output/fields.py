@@ -1,6 +1,8 @@
 """XDMF output that ParaView opens: every field interpolated to P1 (or DG0 as cell data)."""
 
 import time
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 from dolfinx import fem, io
@@ -8,6 +10,21 @@ from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
 from fem_granular.output.run_dir import NonFiniteResult
+
+
+_collectors = []
+
+
+@contextmanager
+def collect_fields():
+    """Within it, every XDMF file written leaves its last frame's functions in the yielded dict:
+    file stem -> {field name: dolfinx Function (P1 or DG0)} (the Python API's ``Result.fields``)."""
+    store = {}
+    _collectors.append(store)
+    try:
+        yield store
+    finally:
+        _collectors.remove(store)
 
 
 class FieldWriter:
@@ -22,6 +39,7 @@ class FieldWriter:
     def __init__(self, path, mesh, fields, cell_fields=()):
         self.mesh = mesh
         self.write_s = 0.0
+        self.stem = Path(path).stem
         self.file = io.XDMFFile(mesh.comm, str(path), "w")
         self.file.write_mesh(mesh)
         spaces = {}
@@ -49,6 +67,8 @@ class FieldWriter:
             raise NonFiniteResult(f"fields.xdmf at t = {t:g}: {', '.join(bad)} not finite")
         for target, _ in self.targets:
             self.file.write_function(target, t)
+        for store in _collectors:
+            store[self.stem] = {target.name: target for target, _ in self.targets}
         self.write_s += time.perf_counter() - t0
 
     def close(self):

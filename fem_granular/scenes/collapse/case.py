@@ -10,6 +10,7 @@ from typing import ClassVar, Literal
 from pydantic import model_validator
 
 from fem_granular.case.blocks import RESULT_NEUTRAL, CheckpointBlock, OutputBlock, SolverBlock, Strict, key
+from fem_granular.scenes.collapse.rheology import LAWS
 
 
 def lube_runout(a, geometry="axisymmetric"):
@@ -33,8 +34,7 @@ class Physics(Strict):
     mu_s: float = key(0.4, "static friction coefficient mu(I = 0)", "1", "μ_s", gt=0)
     mu_2: float = key(0.7, "limiting friction coefficient mu(I -> inf) (mu_a in the seed)", "1", "μ_2", gt=0)
     I_0: float = key(0.3, "inertial number at which mu = (mu_s + mu_2)/2", "1", "I_0", gt=0)
-    law: Literal["jop", "barker_gray"] = key(
-        "jop", "friction law: jop mu(I) (the seed's eq. 3), or barker_gray (partial regularisation, well posed at low I)")
+    law: Literal[tuple(LAWS)] = key("jop", "friction law: " + ", or ".join(law.SUMMARY for law in LAWS.values()))
     alpha: float = key(1.9, "Barker-Gray low-I exponent constant", "1", "α", gt=0)
     mu_inf: float = key(0.0, "Barker-Gray high-I slope (0 = Jop's law above I_1N)", "1", "μ_∞", ge=0)
     stop_length: float = key(0.0, "Pouliquen's h_stop length L: a layer H thick holds the static friction "
@@ -47,9 +47,10 @@ class Physics(Strict):
             raise ValueError(f"mu_2 = {self.mu_2} must exceed mu_s = {self.mu_s} (mu(I) must increase with I)")
         if self.d >= self.r0:
             raise ValueError(f"d = {self.d} m must be smaller than r0 = {self.r0} m")
-        if self.stop_length > 0 and self.law != "jop":
-            raise ValueError(f"stop_length = {self.stop_length} needs law: jop (the Barker-Gray low-I branch is "
-                             "built on a constant mu_s); allowed: stop_length = 0 with barker_gray")
+        if self.stop_length > 0 and not LAWS[self.law].HOLDS_STOP_LENGTH:
+            holding = " or ".join(name for name, law in LAWS.items() if law.HOLDS_STOP_LENGTH)
+            raise ValueError(f"stop_length = {self.stop_length} needs law: {holding} (the {self.law} low-I branch is "
+                             f"built on a constant mu_s); allowed: stop_length = 0 with {self.law}")
         return self
 
     @property
@@ -221,10 +222,11 @@ class Case(Strict):
                 f"mesh.h_over_d = {m.h_over_d} gives h = {h:.4g} r0: coarser than allowed, h <= min(r0/10, "
                 f"max(2 d, r0/20)) = {coarsest:.4g} r0 (a front a few grains thick needs cells of about d; "
                 "small grains need 20 cells per radius)")
-        if ph.law == "jop" and m.h_over_d < 0.25:
+        if not LAWS[ph.law].WELL_POSED_AT_LOW_I and m.h_over_d < 0.25:
+            posed = " or ".join(name for name, law in LAWS.items() if law.WELL_POSED_AT_LOW_I)
             raise ValueError(
-                f"mesh.h_over_d = {m.h_over_d}: finer than d/4 under the Jop law, which is ill posed at low I "
-                "(Barker et al. 2015): results would depend on the grid without converging; use law: barker_gray")
+                f"mesh.h_over_d = {m.h_over_d}: finer than d/4 under the {ph.law} law, which is ill posed at low I "
+                f"(Barker et al. 2015): results would depend on the grid without converging; use law: {posed}")
         if self.time.dt_max < self.time.dt:
             raise ValueError(f"time.dt_max = {self.time.dt_max} must be >= time.dt = {self.time.dt}")
         if self.time.dt_min > self.time.dt:

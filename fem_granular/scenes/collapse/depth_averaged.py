@@ -20,7 +20,7 @@ import numpy as np
 from fem_granular.errors import AdmissibilityError
 from fem_granular.scenes.collapse.case import lube_runout
 from fem_granular.scenes.collapse.deposit import front_radius
-from fem_granular.scenes.collapse.rheology import friction, mu_jop, parameters
+from fem_granular.scenes.collapse.rheology import friction, parameter_values, parameters
 
 DRY = 1e-8
 
@@ -38,12 +38,12 @@ def _minmod(a, b):
 
 
 class DepthAveraged:
-    def __init__(self, a, mu_s, mu_2, I_0, d_star, phi, geometry="axisymmetric", width=None, cells=None,
-                 friction=True, cfl=0.4, resolution=200, mu_of_I=None):
+    def __init__(self, a, law, geometry="axisymmetric", width=None, cells=None, friction=True, cfl=0.4,
+                 resolution=200):
+        """``law``: the rheology's parameter set (``rheology.parameters``: law, mu_s, mu_2, I_0, d_star, phi)."""
         self.a = a
-        # mu(I) of the basal friction: Jop's with (mu_s, mu_2, I_0) unless the case's law is given
-        self.mu_of_I = mu_of_I or (lambda I: mu_jop(I, mu_s, mu_2, I_0))
-        self.d_star, self.phi = d_star, phi
+        self.law = law
+        self.d_star, self.phi = law.d_star, law.phi
         self.radial = geometry == "axisymmetric"
         self.width = width or default_width(a, geometry)
         n = cells or int(resolution * self.width)
@@ -104,6 +104,10 @@ class DepthAveraged:
         self.q = np.where(np.abs(q) <= drag, 0.0, q - np.sign(q) * drag)
         self.q[~wet] = 0.0
 
+    def mu_of_I(self, I):
+        """The basal friction mu(I) of the case's law."""
+        return friction(I, self.law)
+
     def step(self, dt_limit=math.inf):
         dh1, dq1, speed = self._rhs(self.h, self.q)
         dt = min(self.cfl * self.dr / max(speed, 1e-12), dt_limit)
@@ -159,9 +163,8 @@ def from_case(case, cells_per_r0=200, width=None):
     if lacks:
         raise ValueError(f"the depth-averaged model does not hold {lacks}")
     ph = case.physics
-    law = parameters(law=ph.law, mu_s=ph.mu_s, mu_2=ph.mu_2, I_0=ph.I_0, alpha=ph.alpha, mu_inf=ph.mu_inf)
-    return DepthAveraged(ph.aspect_ratio, ph.mu_s, ph.mu_2, ph.I_0, ph.d_star, ph.phi, ph.geometry, width=width,
-                         resolution=cells_per_r0, mu_of_I=lambda I: friction(I, law))
+    return DepthAveraged(ph.aspect_ratio, parameters(**parameter_values(ph)), ph.geometry, width=width,
+                         resolution=cells_per_r0)
 
 
 def ritter(x, t, h0=1.0):

@@ -14,14 +14,18 @@ import numpy as np
 import ufl
 from dolfinx import fem
 
+from fem_granular.errors import AdmissibilityError
 from fem_granular.solve import NonlinearSolver
 
 LINEAR = {"snes_type": "ksponly"}
 
 
 class ConservativeLevelSet:
-    def __init__(self, psi, velocity, geom, settings, petsc_options=None):
+    """The level-set implementation of ``interface.Interface``: psi itself is the unknown."""
+
+    def __init__(self, psi, velocity, geom, settings, h, petsc_options=None):
         V = psi.function_space
+        self.h = h
         msh = V.mesh
         self.psi = psi
         self.psi_n = fem.Function(V, name="psi_n")
@@ -68,6 +72,29 @@ class ConservativeLevelSet:
         self.psi_0.x.array[:] = self.psi.x.array
         self.dtau.value = self.settings.reinit_dtau * h_min
         self.sharpen.solve(context)
+
+    def seed_column(self, a):
+        self.column(self.psi, self.settings.width, self.h, a)
+
+    def grain_thickness(self, sampled):
+        return sampled
+
+    def fraction_beyond(self, front, r, smeared, weight):
+        beyond = r > front
+        return float(np.sum(smeared[beyond] * weight[beyond]) / max(np.sum(smeared * weight), 1e-300))
+
+    def check(self, row, t, bounds):
+        low, high = row["psi_min"], row["psi_max"]
+        if low < -0.2 or high > 1.2:
+            raise AdmissibilityError(f"level set out of bounds at t = {t:.4g}: psi in [{low:.3g}, {high:.3g}] "
+                                     "(allowed [-0.2, 1.2]); the time step is too large for the advection "
+                                     "(lower time.dt_max or time.cfl)")
+
+    def state(self):
+        return {"moved": self.moved}
+
+    def restore(self, state):
+        self.moved = state["moved"]
 
     @staticmethod
     def column(psi, width_cells, h, a, r0=1.0):

@@ -24,6 +24,7 @@ from dolfinx import fem, geometry, la
 from mpi4py import MPI
 
 from fem_granular.compat import geometry_dofmap
+from fem_granular.errors import AdmissibilityError
 
 
 def cell_vertices(msh, cells):
@@ -99,9 +100,10 @@ class PointEvaluator:
 
 
 class MarkerInterface:
-    """Markers for the grains and the P1 indicator psi they define (same interface as the level set)."""
+    """Markers for the grains and the P1 indicator psi they define: the markers' implementation of
+    ``interface.Interface``. ``width``: the box's, for the thickness bins (default: the mesh's extent)."""
 
-    def __init__(self, psi, velocity, geom, settings, h):
+    def __init__(self, psi, velocity, geom, settings, h, width=None):
         self.psi = psi
         self.velocity = velocity  # a collapsed P2 Function, refreshed by the caller before advect()
         self.geom = geom
@@ -123,6 +125,8 @@ class MarkerInterface:
         self.x = np.zeros((0, 3))
         self.volume = np.zeros(0)
         self.spacing = h
+        self.edges = np.arange(0.0, (self.bounds[0] if width is None else width) + h, h)  # thickness bins
+        self.bins = 0.5 * (self.edges[1:] + self.edges[:-1])
 
     def seed_column(self, a, r0=1.0):
         """Markers on a regular grid of spacing h/n in [0, r0] x [0, a] (cell centres of that grid)."""
@@ -215,6 +219,23 @@ class MarkerInterface:
         index = np.clip(np.searchsorted(r_edges, self.x[:, 0], side="right") - 1, 0, len(r_edges) - 2)
         total = np.bincount(index, weights=area, minlength=len(r_edges) - 1)
         return total / np.diff(r_edges)
+
+    def grain_thickness(self, sampled=None):
+        """(r, H): the markers' own thickness per bin of width h (psi's profile ``sampled`` is not needed)."""
+        return self.bins, self.thickness(self.edges)
+
+    def fraction_beyond(self, front, r=None, smeared=None, weight=None):
+        return float(self.volume[self.x[:, 0] > front].sum() / self.total_volume())
+
+    def check(self, row, t, bounds):
+        if self.lost:
+            raise AdmissibilityError(f"{self.lost} markers left the mesh at t = {t:.4g}")
+        if row["clamp_deficit"] > bounds.clamp_bound:
+            raise AdmissibilityError(
+                f"markers clustered at t = {t:.4g}: {100 * row['clamp_deficit']:.2g} % of the granular volume is "
+                f"above psi = 1 (max psi {row['psi_max']:.3g}; bound diagnostics.clamp_bound = "
+                f"{bounds.clamp_bound:g}), so the flow no longer sees it; the discrete velocity compresses the "
+                "grains (lower time.dt_max, refine)")
 
     def state(self):
         """The markers (replicated on every rank) and the cell each one was last found in, by its

@@ -15,12 +15,13 @@ from dolfinx import fem, geometry
 from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.collapse import forms
 from fem_granular.scenes.collapse.deposit import front_radius
-from fem_granular.scenes.collapse.levelset import ConservativeLevelSet
-from fem_granular.scenes.collapse.markers import MarkerInterface, barycentric
+from fem_granular.scenes.collapse.interface import make_interface
+from fem_granular.scenes.collapse.markers import barycentric
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
-from fem_granular.scenes.collapse.rheology import barker_gray_constants, regularised_inertial_number, stop_friction
+from fem_granular.scenes.collapse.rheology import parameter_values, regularised_inertial_number, stop_friction
 from fem_granular.scenes.collapse.size import mesh_sizes
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
@@ -32,24 +33,12 @@ LAGGED_DEFAULTS = {"snes_type": "ksponly"}
 """time.linearisation lagged: the step's equations are linear in (u, p), one LU solve is exact."""
 
 
-def rheology_values(case):
-    """Plain floats of the rheology (rheology.viscosity's parameter set) for a case."""
-    ph, reg = case.physics, case.regularisation
-    values = {"mu_s": ph.mu_s, "mu_2": ph.mu_2, "I_0": ph.I_0, "d_star": ph.d_star, "phi": ph.phi,
-              "delta": reg.delta, "p_min": reg.p_min, "eta_max": reg.eta_max, "cap_exponent": reg.cap_exponent,
-              "floor_exponent": reg.floor_exponent, "floor": reg.floor,
-              "eta_min": reg.eta_min_scale * ph.d_star ** 1.5, "alpha": ph.alpha, "mu_inf": ph.mu_inf}
-    values["I_1N"], values["A_minus"] = barker_gray_constants(ph.mu_s, ph.mu_2, ph.I_0, ph.alpha, ph.mu_inf)
-    return values
-
-
-def constants(msh, values, law):
-    """The parameter namespace of the forms: floats become fem.Constant (changeable without recompiling)."""
-    p = SimpleNamespace(**{k: v if isinstance(v, str) else fem.Constant(msh, float(v)) for k, v in values.items()})
-    p.law = law
-    p.cap_exponent = float(values["cap_exponent"])  # an exponent: keep it a number in the form
-    p.floor_exponent = float(values["floor_exponent"])  # likewise
-    return p
+def constants(msh, values):
+    """The parameter namespace of the forms: floats become fem.Constant (changeable without recompiling);
+    names (law, floor) and the exponents stay as they are."""
+    numbers = ("cap_exponent", "floor_exponent")
+    return SimpleNamespace(**{k: v if isinstance(v, str) or k in numbers else fem.Constant(msh, float(v))
+                              for k, v in values.items()})
 
 
 class CollapseProblem:
@@ -85,10 +74,10 @@ class CollapseProblem:
         self.Q = fem.functionspace(msh, ("Lagrange", 1))
         self.psi = fem.Function(self.Q, name="psi")
 
-        values = rheology_values(case)
+        values = parameter_values(ph, case.regularisation)
         values.update(rho_air=case.two_phase.rho_air, eta_air=case.two_phase.eta_air,
                       mu_w=case.base.mu_w, epsilon=case.base.epsilon)
-        self.p = constants(msh, values, ph.law)
+        self.p = constants(msh, values)
         self.mu_static = None
         if ph.stop_length > 0:  # h_stop: mu_s becomes a cell field of the local grain thickness, lagged a step
             self.mu_static = fem.Function(D0, name="mu_static")
@@ -119,14 +108,9 @@ class CollapseProblem:
         self.bcs = self._conditions(case.base.condition)
         options = {**SOLVER_DEFAULTS, **(LAGGED_DEFAULTS if lagged else {}), **case.solver.petsc_options}
         self.solver = NonlinearSolver(F, self.w, self.bcs, name="collapse_up_", petsc_options=options)
-        self.markers = None
-        if case.interface.method == "markers":
-            self.velocity = fem.Function(self.V, name="velocity")
-            self.markers = MarkerInterface(self.psi, self.velocity, self.geom, case.interface, self.h_fine)
-            self.interface = self.markers
-        else:
-            self.interface = ConservativeLevelSet(self.psi, ufl.as_vector((u[0], u[1])), self.geom, case.interface,
-                                                  petsc_options=case.solver.petsc_options)
+        self.velocity = fem.Function(self.V, name="velocity")  # u of the last accepted step, for the markers
+        self.interface = make_interface(case, self.psi, (self.velocity, ufl.as_vector((u[0], u[1]))), self.geom,
+                                        self.h_fine, case.solver.petsc_options)
         self.diagnostics = Diagnostics(self)
 
     def _conditions(self, base):
@@ -153,10 +137,7 @@ class CollapseProblem:
     def initial_state(self):
         """Column at rest with the hydrostatic pressure of the grains (spec 3.2: p = 0 would have no yield)."""
         a = self.case.physics.aspect_ratio
-        if self.markers is not None:
-            self.markers.seed_column(a)
-        else:
-            ConservativeLevelSet.column(self.psi, self.case.interface.width, self.h_fine, a)
+        self.interface.seed_column(a)
         self.w.x.array[:] = 0.0
         pressure = fem.Function(self.Q)
         pressure.interpolate(lambda x: np.where(x[0] <= 1.0, np.maximum(a - x[1], 0.0), 0.0))
@@ -170,9 +151,8 @@ class CollapseProblem:
 
     def advance_interface(self, dt, context=None):
         """Move the interface with the velocity of the step just accepted."""
-        if self.markers is not None:
-            self.velocity.x.array[:] = self.w.x.array[self.V_dofs]
-            self.velocity.x.scatter_forward()
+        self.velocity.x.array[:] = self.w.x.array[self.V_dofs]
+        self.velocity.x.scatter_forward()
         self.interface.advect(dt, self.speed_max(), self.h_min, context)
         self.update_static_friction()
 
@@ -231,26 +211,21 @@ class Diagnostics:
         self.owned = D0.dofmap.index_map.size_local
         self.core_speed = fem.Function(D0)
         self.core_speed_expr = fem.Expression(core * speed, interpolation_points(D0.element))
-        self.marker_edges = np.arange(0.0, pb.case.box()[0] + pb.h_fine, pb.h_fine)
-        self.marker_bins = 0.5 * (self.marker_edges[1:] + self.marker_edges[:-1])
         self.volume0 = None
         self.Ep0 = None
         self.dissipated = 0.0
 
     def _scalar(self, name):
-        return self.problem.mesh.comm.allreduce(fem.assemble_scalar(self.scalar_forms[name]), op=MPI.SUM)
+        return global_scalar(self.scalar_forms[name])
 
     def thicknesses(self):
         """(r, core, smeared) on every rank: int H(psi - 1/2) dz and int psi dz along verticals."""
         return self.sampler.thicknesses(self.problem.psi)
 
     def grain_thickness(self, core=None):
-        """(r, H) on every rank: the markers' own thickness per bin, or psi's core along verticals
-        (``core``: that (r, thickness) profile when it is already sampled)."""
-        markers = self.problem.markers
-        if markers is not None:
-            return self.marker_bins, markers.thickness(self.marker_edges)
-        return core if core is not None else self.thicknesses()[:2]
+        """(r, H) on every rank: the interface's grain thickness (``core``: psi's (r, core thickness)
+        profile when it is already sampled)."""
+        return self.problem.interface.grain_thickness(core if core is not None else self.thicknesses()[:2])
 
     front = staticmethod(front_radius)
 
@@ -271,18 +246,14 @@ class Diagnostics:
         local = self.core_speed.x.array[: self.owned]
         u_max = comm.allreduce(float(local.max()) if local.size else 0.0, op=MPI.MAX)
         self.speed_limit.value = 0.05 * u_max
-        static = comm.allreduce(fem.assemble_scalar(self.static_form), op=MPI.SUM)
+        static = global_scalar(self.static_form)
         r, core, smeared = self.thicknesses()
         threshold = pb.case.diagnostics.front_thickness * d_star
         weight = r if pb.geom.kind == "axisymmetric" else np.ones_like(r)
-        r_front, primary = self.grain_thickness((r, core))  # the markers' own thickness, not psi's
+        r_front, primary = self.grain_thickness((r, core))  # the interface's (the markers' own, not psi's)
         front = self.front(r_front, primary, threshold)
         # outside the front: material the definition leaves out (psi fog, detached grains)
-        if pb.markers is not None:
-            fog = float(pb.markers.volume[pb.markers.x[:, 0] > front].sum() / pb.markers.total_volume())
-        else:
-            beyond = r > front
-            fog = float(np.sum(smeared[beyond] * weight[beyond]) / max(np.sum(smeared * weight), 1e-300))
+        fog = pb.interface.fraction_beyond(front, r, smeared, weight)
         core_volume = max(values["core_volume"], 1e-300)
         Ek = values["Ek_r"] + values["Ek_z"]
         return {

@@ -47,10 +47,7 @@ class CollapseRun:
         state = {f"row.{k}": v for k, v in rows_to_arrays(self.rows).items()}
         state.update(t_stop=self.t_stop, next_frame=self.next_frame, volume0=d.volume0, Ep0=d.Ep0,
                      dissipated=d.dissipated)
-        if pb.markers is not None:
-            state.update(pb.markers.state())
-        else:
-            state["moved"] = pb.interface.moved
+        state.update(pb.interface.state())
         return state
 
     def _restore(self, state):
@@ -59,10 +56,7 @@ class CollapseRun:
         self.rows[:] = rows_from_arrays({k[4:]: v for k, v in state.items() if k.startswith("row.")})
         self.t_stop, self.next_frame = state["t_stop"], state["next_frame"]
         d.volume0, d.Ep0, d.dissipated = state["volume0"], state["Ep0"], state["dissipated"]
-        if pb.markers is not None:
-            pb.markers.restore(state)
-        else:
-            pb.interface.moved = state["moved"]
+        pb.interface.restore(state)
         pb.update_static_friction()
 
     def _check(self, row, t):
@@ -70,24 +64,12 @@ class CollapseRun:
         if abs(row["mass_drift"]) > diag.mass_bound:
             raise AdmissibilityError(f"granular volume drifted by {row['mass_drift']:.3e} at t = {t:.4g} "
                                      f"(bound diagnostics.mass_bound = {diag.mass_bound:g})")
-        low, high = row["psi_min"], row["psi_max"]
-        markers = self.problem.markers
-        if markers is None and (low < -0.2 or high > 1.2):
-            raise AdmissibilityError(f"level set out of bounds at t = {t:.4g}: psi in [{low:.3g}, {high:.3g}] "
-                                     "(allowed [-0.2, 1.2]); the time step is too large for the advection "
-                                     "(lower time.dt_max or time.cfl)")
+        self.problem.interface.check(row, t, diag)
         if row["far_fraction"] > diag.far_bound:
             raise AdmissibilityError(
                 f"{100 * row['far_fraction']:.2g} % of the granular volume reached the coarse far light phase at "
                 f"t = {t:.4g} (bound diagnostics.far_bound = {diag.far_bound:g}): the grains go beyond the reach "
                 "mesh.far_factor assumed (lower it, or raise mesh.far_distance)")
-        if markers is not None and markers.lost:
-            raise AdmissibilityError(f"{markers.lost} markers left the mesh at t = {t:.4g}")
-        if markers is not None and row["clamp_deficit"] > diag.clamp_bound:
-            raise AdmissibilityError(
-                f"markers clustered at t = {t:.4g}: {100 * row['clamp_deficit']:.2g} % of the granular volume is "
-                f"above psi = 1 (max psi {high:.3g}; bound diagnostics.clamp_bound = {diag.clamp_bound:g}), so the "
-                "flow no longer sees it; the discrete velocity compresses the grains (lower time.dt_max, refine)")
         width = self.case.box()[0]
         if row["front"] > width - 3 * self.problem.h_fine:
             raise AdmissibilityError(f"the front reached the far wall (r_f = {row['front']:.3g}, box width "

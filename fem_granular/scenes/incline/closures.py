@@ -101,6 +101,15 @@ def dissipation_first_order(n, e):
     return n * e
 
 
+def dissipation(model, n, dT, e, p):
+    """The dissipation in the T equation of ``model``: xi T'^2 (zero_order), n e (first_order), 0 (laminar)."""
+    if model == "zero_order":
+        return dissipation_zero_order(dT, p)
+    if model == "first_order":
+        return dissipation_first_order(n, e)
+    return 0.0 * n
+
+
 def turbulent_kinetic_energy(n):
     """k-bar = (n - 1)^2 (k = alpha (nu - nu_m)^2, eq. 31)."""
     return (n - 1) ** 2
@@ -114,3 +123,8 @@ def plane_coldness(p):
 def plane_dissipation(p):
     """e(0) = eps_b + varsigma' (1 - sigma)^2."""
     return p.eps_b + p.varsigma_prime * (1 - p.sigma) ** 2
+
+
+def plane_conditions(p):
+    """The plane's values (50), per field: u(0) = sigma, n(0) = n_b, T(0) = T_0, e(0) = e_0."""
+    return {"u": p.sigma, "n": n_b(p), "T": plane_coldness(p), "e": plane_dissipation(p)}

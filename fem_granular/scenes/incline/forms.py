@@ -32,17 +32,9 @@ class Fields:
     e: Any = None
 
 
-def dissipation(model, f, p):
-    if model == "zero_order":
-        return c.dissipation_zero_order(f.T.dx(0), p)
-    if model == "first_order":
-        return c.dissipation_first_order(f.n, f.e)
-    return 0.0 * f.n
-
-
 def source_T(model, f, p):
     """Right-hand side of T'' = production - dissipation."""
-    return c.production(f.n, f.T, f.u.dx(0), p) - dissipation(model, f, p)
+    return c.production(f.n, f.T, f.u.dx(0), p) - c.dissipation(model, f.n, f.T.dx(0), f.e, p)
 
 
 def strong_residuals(model, f, p):

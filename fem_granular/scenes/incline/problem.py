@@ -11,6 +11,7 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.incline import closures as c
 from fem_granular.scenes.incline.case import plane_components
 from fem_granular.scenes.incline.forms import FIELDS, Fields, plane_slope_T, surface_slope_T, weak_form
@@ -77,7 +78,7 @@ class InclineProblem:
     def refresh_plane_values(self):
         p = self.values()
         ns = SimpleNamespace(**p)
-        plane = {"u": ns.sigma, "n": c.n_b(ns), "T": c.plane_coldness(ns), "e": c.plane_dissipation(ns)}
+        plane = c.plane_conditions(ns)
         for name, const in getattr(self, "_plane_constants", {}).items():
             const.value = plane[name]
 
@@ -109,8 +110,7 @@ class InclineProblem:
 
     def plane_and_surface_slopes(self):
         """(T'(0), T'(1)) from the T equation's boundary fluxes (collective)."""
-        comm = self.mesh.comm
-        return tuple(comm.allreduce(fem.assemble_scalar(form)) for form in self.slope_forms)
+        return tuple(global_scalar(form) for form in self.slope_forms)
 
     def save(self):
         return self.w.x.array.copy()

@@ -156,11 +156,11 @@ def rhs(Y, p, model: str):
     dtau = cl.gravity_x(n, p)
     dn = (cl.gravity_y(n, p) - cl.normal_stress_T_slope(n, p) * dT) / cl.normal_stress_slope(n, T, p)
     rows = [du, dtau, dn]
-    if model == "zero_order":
-        rows += [dT, cl.production(n, T, du, p) - cl.dissipation_zero_order(dT, p)]
-    elif model == "first_order":
-        e = Y[5]
-        rows += [dT, cl.production(n, T, du, p) - cl.dissipation_first_order(n, e), p.kappa * dT]
+    if model != "laminar":
+        e = Y[5] if model == "first_order" else None
+        rows += [dT, cl.production(n, T, du, p) - cl.dissipation(model, n, dT, e, p)]
+    if model == "first_order":
+        rows += [p.kappa * dT]
     return np.array(np.broadcast_arrays(*rows))
 
 
@@ -177,11 +177,12 @@ def _rhs_jacobian(Y, p, model: str):
 
 def _boundary_residual(ya, yb, p, model: str):
     """(50): u(0) = sigma, n(0) = n_b, T(0) = T0, e(0) = e0; tau(1) = 0 (u'(1) = 0), T'(1) = 0."""
-    res = [ya[0] - p.sigma, yb[1], ya[2] - cl.n_b(p)]
+    plane = cl.plane_conditions(p)
+    res = [ya[0] - plane["u"], yb[1], ya[2] - plane["n"]]
     if model != "laminar":
-        res += [ya[3] - cl.plane_coldness(p), yb[4]]
+        res += [ya[3] - plane["T"], yb[4]]
     if model == "first_order":
-        res += [ya[5] - cl.plane_dissipation(p)]
+        res += [ya[5] - plane["e"]]
     return np.array(res)
 
 
@@ -206,12 +207,7 @@ def _boundary_jacobian(model: str):
 
 def _field_dict(p, model: str, u, tau, n, T, dT, e) -> dict:
     nu = p.nu_m * n
-    if model == "zero_order":
-        diss = cl.dissipation_zero_order(dT, p)
-    elif model == "first_order":
-        diss = cl.dissipation_first_order(n, e)
-    else:
-        diss = np.zeros_like(n)
+    diss = cl.dissipation(model, n, dT, e, p)
     return dict(
         u=u,
         du=shear_rate(n, T, tau, p),
@@ -266,15 +262,15 @@ def _default_guess(p, model: str, nodes: int = 41):
     """Laminar-like linear guess: u from sigma to sigma - 2.7, n from n_b to 0.8 n_b, tau = -G_x sin
     theta n_b (1 - y), T from T0 linearly down, e = e0 + kappa (T - T0)."""
     y = np.linspace(0.0, 1.0, nodes)
-    nb = cl.n_b(p)
-    T0 = cl.plane_coldness(p)
+    plane = cl.plane_conditions(p)
+    nb, T0 = plane["n"], plane["T"]
     n = nb * (1 - 0.2 * y)
     cols = [p.sigma - 2.7 * y, -p.G_x * p.sin_theta * nb * (1 - y), n]
     if model != "laminar":
         T = T0 * (1 - 0.9 * y)
         cols += [T, np.full_like(y, -0.9 * T0)]
     if model == "first_order":
-        cols += [cl.plane_dissipation(p) + p.kappa * (T - T0)]
+        cols += [plane["e"] + p.kappa * (T - T0)]
     return y, np.array(cols)
 
 
@@ -292,8 +288,8 @@ def _guess_from(guess, p, model: str):
             _, Yd = _default_guess(p, "zero_order", y.size)
             cols += [Yd[3], Yd[4]]
     if model == "first_order":
-        T0 = cl.plane_coldness(p)
-        cols += [cl.plane_dissipation(p) + p.kappa * (cols[3] - T0)]
+        plane = cl.plane_conditions(p)
+        cols += [plane["e"] + p.kappa * (cols[3] - plane["T"])]
     return y, np.array(cols)
 
 

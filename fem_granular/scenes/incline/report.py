@@ -56,8 +56,7 @@ def write_outputs(case, family, run_dir, solve_wall):
                        "tke": c.turbulent_kinetic_energy(f.n)}
         if model_name != "laminar":
             expressions["T"] = f.T
-            expressions["dissipation"] = (c.dissipation_zero_order(f.T.dx(0), p) if model_name == "zero_order"
-                                          else c.dissipation_first_order(f.n, f.e))
+            expressions["dissipation"] = c.dissipation(model_name, f.n, f.T.dx(0), f.e, p)
         if model_name == "first_order":
             expressions["e"] = f.e
         # One file; its "time" is the figure parameter's value (0 for a single solve).
@@ -98,4 +97,5 @@ def write_outputs(case, family, run_dir, solve_wall):
 
 def _plane(values):
     p = SimpleNamespace(**values)
-    return {"T_0": c.plane_coldness(p), "e_0": c.plane_dissipation(p), "n_b": c.n_b(p)}
+    plane = c.plane_conditions(p)
+    return {"T_0": plane["T"], "e_0": plane["e"], "n_b": plane["n"]}

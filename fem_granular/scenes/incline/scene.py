@@ -34,16 +34,10 @@ class InclineSolution:
         T = nodal.get("T", np.zeros_like(n))
         fields = {"u": nodal["u"], "n": n, "nu": p.nu_m * n, "porosity": 1 - p.nu_m * n,
                   "tke": c.turbulent_kinetic_energy(n), "T": T}
-        if self.model == "laminar":
-            fields["dT"] = np.zeros_like(n)
-            fields["dissipation"] = np.zeros_like(n)
-        else:
-            fields["dT"] = self.profiles["T"].derivative_at_nodes()
-        if self.model == "zero_order":
-            fields["dissipation"] = c.dissipation_zero_order(fields["dT"], p)
+        fields["dT"] = np.zeros_like(n) if self.model == "laminar" else self.profiles["T"].derivative_at_nodes()
         if self.model == "first_order":
             fields["e"] = nodal["e"]
-            fields["dissipation"] = c.dissipation_first_order(n, nodal["e"])
+        fields["dissipation"] = c.dissipation(self.model, n, fields["dT"], nodal.get("e"), p)
         self.fields = fields
         self.G_n = c.normal_stress_slope(n, T, p)
 
@@ -57,14 +51,13 @@ class InclineSolution:
         else:
             slope0, slope1 = problem.plane_and_surface_slopes()
             scalars.update(T_plane=T[0], T_surface=T[-1], dT_plane=slope0, dT_surface=slope1, T_min=T.min())
-            if self.model == "zero_order":
-                scalars.update(dissipation_plane=c.dissipation_zero_order(slope0, p),
-                               dissipation_surface=c.dissipation_zero_order(slope1, p))
-            else:
-                e = nodal["e"]
+            e = nodal.get("e", np.full_like(n, np.nan))
+            # at the boundaries T' from the T equation's fluxes, more accurate than the nodal derivative
+            scalars.update(dissipation_plane=c.dissipation(self.model, n[0], slope0, e[0], p),
+                           dissipation_surface=c.dissipation(self.model, n[-1], slope1, e[-1], p))
+            if self.model == "first_order":
                 first_integral = e - p.kappa * T
-                scalars.update(dissipation_plane=fields["dissipation"][0], dissipation_surface=fields["dissipation"][-1],
-                               e_surface=e[-1], e_min=e.min(),
+                scalars.update(e_surface=e[-1], e_min=e.min(),
                                first_integral_error=float(np.abs(first_integral - first_integral[0]).max()))
         scalars["G_n_max"] = self.G_n.max()
         self.scalars = {k: float(v) for k, v in scalars.items()}
@@ -132,9 +125,9 @@ def solve_family(case, problems=None, comm=MPI.COMM_WORLD):
         label = f"{vary}={point}" if vary else "case"
         iterations = 0
         if previous is None:
-            start = {"sigma": p0.sigma, "n_b": c.n_b(p0)}
+            start = c.plane_conditions(p0)
             laminar.set(**({vary: point} if vary else {}))
-            laminar.set_initial(u=lambda y: start["sigma"] + 0 * y, n=lambda y: start["n_b"] + 0 * y)
+            laminar.set_initial(u=lambda y: start["u"] + 0 * y, n=lambda y: start["n"] + 0 * y)
             iterations += laminar.solve({"model": "laminar", **({vary: point} if vary else {})})
         else:
             iterations += sum(i for _, i in _march_parameter(laminar, vary, previous, point, 1, cont.min_fraction))
@@ -143,11 +136,10 @@ def solve_family(case, problems=None, comm=MPI.COMM_WORLD):
         if model is not laminar:
             if previous is None:
                 model.set(**({vary: point} if vary else {}))
-                pv = SimpleNamespace(**model.values())
-                model.set_initial(u=lam.profiles["u"].at, n=lam.profiles["n"].at,
-                                  T=lambda y: c.plane_coldness(pv) + 0 * y)
+                plane = c.plane_conditions(SimpleNamespace(**model.values()))
+                model.set_initial(u=lam.profiles["u"].at, n=lam.profiles["n"].at, T=lambda y: plane["T"] + 0 * y)
                 if phys.model == "first_order":
-                    model.set_initial(e=lambda y: c.plane_dissipation(pv) + 0 * y)
+                    model.set_initial(e=lambda y: plane["e"] + 0 * y)
                 # Xi_2 = 0 decouples the energy equation: march the production in from there.
                 iterations += sum(i for _, i in _march_parameter(model, "Xi_2", 0.0, phys.Xi_2, cont.steps,
                                                                  cont.min_fraction))

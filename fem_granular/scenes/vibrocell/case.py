@@ -10,8 +10,9 @@ from typing import Annotated, ClassVar, Literal, Union
 from pydantic import Field, model_validator
 
 from fem_granular.case.blocks import RESULT_NEUTRAL, CheckpointBlock, OutputBlock, SolverBlock, Strict, key
+from fem_granular.scenes.vibrocell.closures import CLOSURES
 
-ClosureName = Literal["jenkins_richman", "garzo_dufty", "brey", "jenkins_richman_mu", "boltzmann"]
+ClosureName = Literal[tuple(CLOSURES)]
 """The closures of the ``closures.CLOSURES`` registry, by name."""
 
 
@@ -19,10 +20,7 @@ class Physics(Strict):
     """Grain-grain collisions and gravity."""
 
     closure: ClosureName = key(
-        "garzo_dufty", "constitutive closure: jenkins_richman (near elastic), garzo_dufty (dense inelastic "
-        "Enskog), brey (dilute inelastic, with the mu grad(n) heat flux; spec B1), jenkins_richman_mu (the seed's "
-        "'near elastic with modification': JR plus Brey's mu term; spec B2), boltzmann (Brey's strict dilute limit, "
-        "p = phi Theta: the exact-column model of spec 6.3)")
+        "garzo_dufty", "constitutive closure: " + "; ".join(f"{name}, {c.summary}" for name, c in CLOSURES.items()))
     restitution: float = key(0.98, "grain-grain coefficient of restitution", "1", "e", gt=0, le=1)
     gravity: float = key(1.0, "gravity in units of g (0 for the homogeneous cooling test)", "g", ge=0)
 

@@ -13,6 +13,7 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from fem_granular.case.size import describe_size, lu_bytes
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.vibrocell.closures import CLOSURES
 from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, TOP, State, physical, residual
 from fem_granular.scenes.vibrocell.size import estimate_size
@@ -90,6 +91,7 @@ class VibrocellProblem:
 
         self.tags = side_tags(self.mesh, case)
         self.dx = ufl.Measure("dx", domain=self.mesh, metadata={"quadrature_degree": 2 * k + 2})
+        self._integrals = {}
         self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.tags,
                               metadata={"quadrature_degree": 2 * k + 2})
         l, u, th = ufl.split(self.w)
@@ -126,7 +128,15 @@ class VibrocellProblem:
         return self.case.target_mass
 
     def mass(self):
-        return self.mesh.comm.allreduce(fem.assemble_scalar(self._mass_form))
+        return global_scalar(self._mass_form)
+
+    def integral(self, name, integrand):
+        """The global value of the form ``integrand()``, compiled on the first call under ``name`` and kept
+        (the diagnostics' scalars: one compilation per problem, not per call)."""
+        form = self._integrals.get(name)
+        if form is None:
+            form = self._integrals[name] = fem.form(integrand())
+        return global_scalar(form)
 
     # ---- unknowns <-> fields (NumPy) ----------------------------------------------------------
     def density(self, l):

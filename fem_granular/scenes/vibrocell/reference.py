@@ -499,14 +499,21 @@ def dilute_column(
     return DiluteColumn(float(alpha), float(N_A), float(V), float(e_b), ks, ms, zs, star.source)
 
 
-def near_elastic_isothermal_T(alpha: float, N_A: float, V: float) -> float:
-    """Kumaran-type isothermal estimate of spec 6.3 (e_b = 1): T* = (sqrt2/3) V^2/((1-a^2)(1+3c*/32) Phi).
+def isothermal_temperature(alpha: float, load: float, V: float, c_star: float = 0.0) -> float:
+    """Kumaran-type isothermal estimate (e_b = 1): T* = (sqrt2/3) V^2/((1-a^2)(1+3c*/32) Phi), Phi the load.
 
-    Phi = pi N_A/6 (FEM load). Equivalent to balancing 4 V^2 n0 sqrt(T/2pi) against the dissipation
-    of an isothermal exponential atmosphere, int c1 n^2 T^{3/2} dz = c1 N_A^2 sqrt(T)/2.
+    Balances the input 4 V^2 n0 sqrt(T/2pi) of the base against the dissipation of an isothermal
+    exponential atmosphere, int c1 n^2 T^{3/2} dz = c1 N_A^2 sqrt(T)/2. c_star is the Sonine
+    coefficient of the cooling rate: Garzo-Dufty's and Brey's zeta* carry (1 + 3c*/32); c_star = 0 is
+    Jenkins-Richman's near-elastic rate, the scene's starting temperature whatever the closure (a guess
+    the steady solve forgets).
     """
-    star = dilute_star(alpha)
-    return (math.sqrt(2.0) / 3.0) * V * V / ((1.0 - alpha**2) * (1.0 + 3.0 * star.c_star / 32.0) * load_from_NA(N_A))
+    return (math.sqrt(2.0) / 3.0) * V * V / ((1.0 - alpha**2) * (1.0 + 3.0 * c_star / 32.0) * load)
+
+
+def near_elastic_isothermal_T(alpha: float, N_A: float, V: float) -> float:
+    """The isothermal estimate with the dilute c*(alpha) (Brey et al. 1998) at Phi = pi N_A/6 (FEM load)."""
+    return isothermal_temperature(alpha, load_from_NA(N_A), V, dilute_star(alpha).c_star)
 
 
 # --------------------------------------------------------------------------------------------------

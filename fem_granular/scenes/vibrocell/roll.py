@@ -14,6 +14,7 @@ from mpi4py import MPI
 
 from fem_granular.compat import DOLFINX_VERSION
 from fem_granular.output.sampling import sample
+from fem_granular.scalars import global_scalar
 
 
 def streamfunction(problem):
@@ -71,7 +72,7 @@ def roll_diagnostics(problem, psi):
     num = fem.form(region * s.phi * (rx * s.u[1] - ry * s.u[0]) * problem.dx)
     den = fem.form(region * s.phi * (rx * rx + ry * ry) * problem.dx)
     area = fem.form(region * problem.dx)
-    total = [comm.allreduce(fem.assemble_scalar(f)) for f in (num, den, area)]
+    total = [global_scalar(f) for f in (num, den, area)]
     omega = total[0] / total[1] if total[1] > 0 else 0.0
     return {"omega_roll": float(omega), "roll_centre_x": float(centre[0]), "roll_centre_y": float(centre[1]),
             "psi_extremum": float(psi_extremum), "roll_area": float(total[2])}

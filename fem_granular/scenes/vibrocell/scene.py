@@ -2,7 +2,6 @@
 continued from elastic), or a transient run on the shared stepper; then diagnose and write."""
 
 import logging
-import math
 import time
 
 import numpy as np
@@ -14,9 +13,11 @@ from fem_granular.errors import AdmissibilityError
 from fem_granular.output.log import Progress
 from fem_granular.output.profiles import LineProfile, gather_nodal
 from fem_granular.output.sampling import sample
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.vibrocell.case import walls_of
 from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, base_flux, stress, viscous_heating, wall_fluxes
 from fem_granular.scenes.vibrocell.problem import VibrocellProblem
+from fem_granular.scenes.vibrocell.reference import isothermal_temperature
 from fem_granular.solve.checkpoint import Checkpointer, rows_from_arrays, rows_to_arrays
 from fem_granular.solve.stepping import StepControl, SteppingError, TimeStepper, pseudo_transient
 
@@ -28,7 +29,8 @@ FIELD_NAMES = ("density", "velocity", "temperature")
 
 
 def initial_temperature(case):
-    """The near-elastic isothermal estimate (sqrt 2/3) V*^2/((1 - e^2) Phi), kept in [1, 1000] and
+    """The near-elastic isothermal estimate (sqrt 2/3) V*^2/((1 - e^2) Phi) (reference.isothermal_temperature
+    with Jenkins-Richman's cooling rate, c* = 0), kept in [1, 1000] and
     hot enough that the starting atmosphere is dilute (phi(0) ~ Phi g/Theta <= 0.3)."""
     if case.initial.Theta != "auto":
         return float(case.initial.Theta)
@@ -38,7 +40,7 @@ def initial_temperature(case):
     dilute = case.column_load * case.physics.gravity / 0.3
     if e >= 1 or V == 0:
         return max(10.0, dilute)
-    return min(max(math.sqrt(2) / 3 * V * V / ((1 - e * e) * case.column_load), 1.0, dilute), 1000.0)
+    return min(max(isothermal_temperature(e, case.column_load, V), 1.0, dilute), 1000.0)
 
 
 def _extreme(problem, index, largest):
@@ -173,27 +175,25 @@ def diagnostics(problem):
     s, e, dx, ds = problem.state, problem.params.e, problem.dx, problem.ds
     closure = problem.closure
 
-    def integral(expr):
-        return comm.allreduce(fem.assemble_scalar(fem.form(expr)))
-
+    integral = problem.integral  # (name, integrand): compiled once per problem
     H, W = case.cell.height, case.cell.width
     out = {}
     mass = problem.mass()
     out["mass"] = mass
     out["mass_error"] = abs(mass - problem.target_mass()) / problem.target_mass()
-    J = integral(base_flux(closure, s, e, problem.params.base) * ds(BASE))
-    Gamma = integral(closure.dissipation(s.phi, s.Theta, e) * dx)
-    PdU = integral(ufl.inner(stress(closure, s, e, problem.gdim), ufl.grad(s.u)) * dx)
+    J = integral("base_input", lambda: base_flux(closure, s, e, problem.params.base) * ds(BASE))
+    Gamma = integral("dissipation", lambda: closure.dissipation(s.phi, s.Theta, e) * dx)
+    PdU = integral("pressure_work", lambda: ufl.inner(stress(closure, s, e, problem.gdim), ufl.grad(s.u)) * dx)
     D = 0.0
     if problem.gdim == 2:
         D_left, D_right = wall_fluxes(closure, s, e, problem.params.walls)
-        out["wall_loss_left"] = integral(D_left * ds(LEFT))
-        out["wall_loss_right"] = integral(D_right * ds(RIGHT))
+        out["wall_loss_left"] = integral("wall_loss_left", lambda: D_left * ds(LEFT))
+        out["wall_loss_right"] = integral("wall_loss_right", lambda: D_right * ds(RIGHT))
         D = out["wall_loss_left"] + out["wall_loss_right"]
     out.update(base_input=J, collisional_dissipation=Gamma, pressure_work=PdU,
-               viscous_heating=integral(viscous_heating(closure, s, e, problem.gdim) * dx))
+               viscous_heating=integral("viscous_heating", lambda: viscous_heating(closure, s, e, problem.gdim) * dx))
     out["energy_balance_residual"] = (J - D - Gamma - PdU) / J if J != 0 else None  # (no input: undefined)
-    out["kinetic_energy"] = integral(0.5 * s.phi * ufl.dot(s.u, s.u) * dx)
+    out["kinetic_energy"] = integral("kinetic_energy", lambda: 0.5 * s.phi * ufl.dot(s.u, s.u) * dx)
     out["max_speed"] = comm.allreduce(np.abs(problem.field(1).x.array).max(initial=0.0), op=MPI.MAX)
 
     # vertical profiles: the 1D column itself, or the centre line and both walls of the cell
@@ -331,7 +331,7 @@ def solve_transient(case, comm, run_dir):
     def on_step(step, t, dt, its):
         mass = problem.mass()
         rows.append({"step": step, "t": t, "dt": dt, "newton": its, "mass": mass,
-                     "Theta_mean": comm.allreduce(fem.assemble_scalar(thermal_energy)) / mass})
+                     "Theta_mean": global_scalar(thermal_energy) / mass})
         reason = inadmissibility(problem)  # a packed gas is no state to march on from (nothing is clipped)
         if reason is not None:
             raise AdmissibilityError(f"transient: inadmissible state at t = {t:.6g} (step {step}): {reason}")

@@ -27,23 +27,25 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from fem_granular.ufl_ops import log, maximum, minimum, sqrt, where_lt
+from fem_granular.ufl_ops import sqrt
+
+from . import barker_gray, jop
+from .common import inertial_number, pressure_floor
+
+LAWS = {law.NAME: law for law in (jop, barker_gray)}
+"""The registry of friction laws: name (the case's ``physics.law``) -> module. A law is one module of this
+package with NAME, SUMMARY, friction(I, p), viscosity(g_delta, p_plus, p) (eta before the cap and the floor),
+constants(values) (its derived constants, from the other values) and the two properties the case checks,
+WELL_POSED_AT_LOW_I (else grids finer than d/4 are refused) and HOLDS_STOP_LENGTH; a new law is a new
+module plus its name in this tuple."""
 
 
-def pressure_floor(p, p_min):
-    """p_+ = 1/2 (p + sqrt(p^2 + p_min^2)): smooth, positive, = p for p >> p_min."""
-    return 0.5 * (p + sqrt(p * p + p_min * p_min))
-
-
-def inertial_number(gamma_dot, p_plus, d_star, phi):
-    """I = |gamma_dot| d* / sqrt(phi p*) (grain density in I, bulk density in the pressure scale)."""
-    return gamma_dot * d_star / sqrt(phi * p_plus)
-
-
-def _jop_numerator(I, mu_s, mu_2, I_0, mu_inf=None):
-    """mu_s I_0 + mu_2 I (+ mu_inf I^2): Jop's mu(I) times (I_0 + I), the one place the law is written."""
-    numerator = mu_s * I_0 + mu_2 * I
-    return numerator if mu_inf is None else numerator + mu_inf * I * I
+def get_law(name):
+    """LAWS[name], with a message listing the names otherwise."""
+    try:
+        return LAWS[name]
+    except KeyError:
+        raise KeyError(f"unknown friction law {name!r}; known: {', '.join(LAWS)}") from None
 
 
 def regularised_inertial_number(gamma_dot_sq, pressure, p):
@@ -53,22 +55,10 @@ def regularised_inertial_number(gamma_dot_sq, pressure, p):
     return inertial_number(sqrt(gamma_dot_sq + p.delta ** 2), p_plus, p.d_star, p.phi)
 
 
-def mu_jop(I, mu_s, mu_2, I_0):
-    """mu(I) = mu_s + (mu_2 - mu_s) / (I_0/I + 1), written as (mu_s I_0 + mu_2 I)/(I_0 + I) (finite at I = 0)."""
-    return _jop_numerator(I, mu_s, mu_2, I_0) / (I_0 + I)
-
-
-def mu_barker_gray(I, mu_s, mu_2, I_0, alpha, mu_inf, I_1N, A_minus):
-    """Barker & Gray 2017: sqrt(alpha / ln(A_-/I)) below I_1N, (mu_s I_0 + mu_2 I + mu_inf I^2)/(I_0 + I) above."""
-    high = _jop_numerator(I, mu_s, mu_2, I_0, mu_inf) / (I_0 + I)
-    low = sqrt(alpha / log(A_minus / minimum(maximum(I, 1e-300), I_1N)))  # (I <= I_1N keeps the log positive)
-    return where_lt(I, I_1N, low, high)
-
-
 def mu_prime_over_mu(I, mu_s, mu_2, I_0, mu_inf=0.0):
     """nu(I) = I mu'(I) / mu(I) of the high-I branch (NumPy only)."""
     I = np.asarray(I, dtype=float)
-    numerator = _jop_numerator(I, mu_s, mu_2, I_0, mu_inf)
+    numerator = jop.numerator(I, mu_s, mu_2, I_0, mu_inf)
     mu = numerator / (I_0 + I)
     dmu = ((mu_2 + 2 * mu_inf * I) * (I_0 + I) - numerator) / (I_0 + I) ** 2
     return I * dmu / mu, mu
@@ -106,13 +96,17 @@ def well_posed_range(mu_s, mu_2, I_0, mu_inf=0.0, lo=1e-9, hi=1e3, samples=4000)
 
 
 def barker_gray_constants(mu_s, mu_2, I_0, alpha=1.9, mu_inf=0.0):
-    """(I_1N, A_-) with A_- = I_1N exp[alpha (I_0 + I_1N)^2 / (mu_s I_0 + mu_2 I_1N + mu_inf I_1N^2)^2]."""
+    """(I_1N, A_-): the lower bound of the well-posed range and Barker & Gray's matching constant."""
+    I1 = lower_well_posed_bound(mu_s, mu_2, I_0, mu_inf)
+    return I1, barker_gray.A_minus(mu_s, mu_2, I_0, alpha, mu_inf, I1)
+
+
+def lower_well_posed_bound(mu_s, mu_2, I_0, mu_inf=0.0):
+    """I_1N, below which the mu(I) curve (mu_s, mu_2, I_0, mu_inf) is ill posed; ValueError if nowhere well posed."""
     bounds = well_posed_range(mu_s, mu_2, I_0, mu_inf)
     if bounds is None:
         raise ValueError(f"mu(I) with mu_s={mu_s}, mu_2={mu_2}, I_0={I_0} is nowhere well posed")
-    I1 = bounds[0]
-    A = I1 * np.exp(alpha * (I_0 + I1) ** 2 / (mu_s * I_0 + mu_2 * I1 + mu_inf * I1 * I1) ** 2)
-    return I1, float(A)
+    return bounds[0]
 
 
 def stop_friction(H, mu_s, mu_2, L):
@@ -122,10 +116,8 @@ def stop_friction(H, mu_s, mu_2, L):
 
 
 def friction(I, p):
-    """mu(I) for the parameter set ``p`` (a namespace with law, mu_s, mu_2, I_0, and the Barker-Gray constants)."""
-    if p.law == "barker_gray":
-        return mu_barker_gray(I, p.mu_s, p.mu_2, p.I_0, p.alpha, p.mu_inf, p.I_1N, p.A_minus)
-    return mu_jop(I, p.mu_s, p.mu_2, p.I_0)
+    """mu(I) of the law ``p.law`` with the parameter set ``p`` (see ``parameters``)."""
+    return LAWS[p.law].friction(I, p)
 
 
 def viscosity_floor(rate, p):
@@ -137,21 +129,16 @@ def viscosity_floor(rate, p):
 def viscosity(gamma_dot_sq, pressure, p):
     """Regularised granular viscosity eta(|gamma_dot|^2, p) (spec 3.1: R1 + p floor + smooth cap + floor).
 
-    Jop law, split so only the yield part needs regularising:
-        eta = mu_s p_+ / g_delta + (mu_2 - mu_s) p_+ / (I_0 sqrt(phi p_+)/d* + g_delta),
-    with g_delta = sqrt(|gamma_dot|^2 + delta^2). Barker-Gray: mu(I_delta) p_+ / g_delta.
+    The law's eta = mu(I_delta) p_+ / g_delta with g_delta = sqrt(|gamma_dot|^2 + delta^2) (``LAWS[p.law]``;
+    Jop's is split so only its yield part needs regularising), then the smooth cap and the floor.
     As a max (large m) the floor acts only where mu(I) p / |gamma_dot| falls below eta_min (thin, fast,
     low-pressure flow); added (m = 1) it also stiffens every fast flow by eta_min |gamma_dot|.
     ``p`` holds law, mu_s, mu_2, I_0, d_star, phi, delta, p_min, eta_max, cap_exponent, eta_min, floor and
-    floor_exponent (the case's `regularisation` block: problem.rheology_values).
+    floor_exponent (``parameter_values`` of the case's `physics` and `regularisation` blocks).
     """
     p_plus = pressure_floor(pressure, p.p_min)
     g_delta = sqrt(gamma_dot_sq + p.delta * p.delta)
-    if p.law == "barker_gray":
-        eta = friction(inertial_number(g_delta, p_plus, p.d_star, p.phi), p) * p_plus / g_delta
-    else:
-        eta = p.mu_s * p_plus / g_delta + (p.mu_2 - p.mu_s) * p_plus / (
-            p.I_0 * sqrt(p.phi * p_plus) / p.d_star + g_delta)
+    eta = LAWS[p.law].viscosity(g_delta, p_plus, p)
     n = p.cap_exponent
     capped = (eta ** (-n) + p.eta_max ** (-n)) ** (-1.0 / n)
     floor = viscosity_floor(g_delta, p)
@@ -224,9 +211,34 @@ def vertical_pipe(r, geometry, pressure, p, radius=1.0, panels=4000, order=8):
     return -(integral(r, edges[upper]) + from_edge_to_wall[upper])
 
 
+def parameter_values(physics, regularisation=None):
+    """The rheology's plain floats (and its law's name) for a case's ``physics`` and ``regularisation``
+    blocks, derived values included: the one place a case becomes the parameter set ``p`` of ``viscosity``
+    and ``friction`` (the forms turn the floats into fem.Constant; the depth-averaged model needs no
+    regularisation)."""
+    ph, reg = physics, regularisation
+    values = {"law": ph.law, "mu_s": ph.mu_s, "mu_2": ph.mu_2, "I_0": ph.I_0, "d_star": ph.d_star, "phi": ph.phi,
+              "alpha": ph.alpha, "mu_inf": ph.mu_inf}
+    if reg is not None:
+        values.update(delta=reg.delta, p_min=reg.p_min, eta_max=reg.eta_max, cap_exponent=reg.cap_exponent,
+                      floor_exponent=reg.floor_exponent, floor=reg.floor, eta_min=reg.eta_min_scale * ph.d_star ** 1.5)
+    return derived(values)
+
+
+def derived(values):
+    """``values`` with what follows from them filled in where absent: I_1N (the lower bound of the
+    well-posed range, which the diagnostics use whatever the law) and the law's own constants."""
+    values = dict(values)
+    values.setdefault("law", "jop")
+    if "I_1N" not in values:
+        values["I_1N"] = lower_well_posed_bound(values["mu_s"], values["mu_2"], values["I_0"],
+                                                values.get("mu_inf", 0.0))
+    law = get_law(values["law"])
+    values.update({k: v for k, v in law.constants(values).items() if k not in values})
+    return values
+
+
 def parameters(**values):
-    """A namespace of rheology parameters with the Barker-Gray constants filled in when needed."""
-    p = SimpleNamespace(**values)
-    if getattr(p, "law", "jop") == "barker_gray" and not hasattr(p, "I_1N"):
-        p.I_1N, p.A_minus = barker_gray_constants(p.mu_s, p.mu_2, p.I_0, p.alpha, p.mu_inf)
-    return p
+    """The parameter set ``p`` (a namespace of floats) of ``viscosity`` and ``friction``, derived values
+    filled in (``derived``)."""
+    return SimpleNamespace(**derived(values))

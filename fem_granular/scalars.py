@@ -1,0 +1,12 @@
+"""Global scalars of compiled forms: the one place a local scalar assembly is summed over the ranks.
+
+(scifem.assemble_scalar does the same, but needs dolfinx >= 0.10 and a compiled build: not on Debian
+trixie's 0.9.)
+"""
+
+from dolfinx import fem
+
+
+def global_scalar(form):
+    """The value of the compiled scalar form ``form`` over the whole mesh (collective)."""
+    return form.mesh.comm.allreduce(fem.assemble_scalar(form))
