@@ -1,10 +1,10 @@
-"""Reference numbers of spec incline_keps.md section 3.5 shared by the incline tests."""
+"""Reference numbers of docs/incline.md §6.2 (Table 2) shared by the incline tests."""
 
 import numpy as np
 
 Y5 = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 
-# Spec section 3.5, Table 2 (sigma = 0.9, varsigma = varsigma' = 0.5), as printed. Each entry is
+# docs/incline.md §6.2, Table 2 (sigma = 0.9, varsigma = varsigma' = 0.5), as printed. Each entry is
 # compared within half a unit of its last printed digit.
 TABLE2 = {
     ("laminar", "u"): ["0.9", "0.6529", "0.0299", "-1.0275", "-1.8161"],

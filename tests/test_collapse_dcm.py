@@ -1,4 +1,4 @@
-"""Spec T5's reference: the contact-dynamics deposits of Lagree et al. 2011 and how a run is compared with them."""
+"""T5's reference (docs/collapse.md §6.6): Lagree et al. 2011's contact-dynamics deposits, and how a run is compared."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The 1D depth-averaged model (spec 4, T6): frictionless dam break against Ritter, conservation, arrest."""
+"""The 1D depth-averaged model (docs/collapse.md §6.1, T6): Ritter's frictionless dam break, conservation, arrest."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The collapse weak form on exact solutions, with rates (spec 4: T1 Bagnold, T2 vertical pipe, T3
+"""The collapse weak form on exact solutions, with rates (docs/collapse.md §6.1: T1 Bagnold, T2 vertical pipe, T3
 axisymmetric Stokes, T4 yield).
 
 All three use the scene's own forms (forms.momentum_residual, forms.granular_viscosity) and the

@@ -1,7 +1,7 @@
-"""The mu(I) rheology on numbers (spec 3.1, 2.1, 4): limits, conventions, the numbers the spec computed.
+"""The mu(I) rheology on numbers (docs/collapse.md §3.1-3.4, §6.1): limits, conventions, tabulated numbers.
 
-The spec's [C] numbers (section 2.1 well-posed ranges, Barker-Gray A_-, section 4 I_theta) are
-re-derived here from the formulas, so a test fails if either the code or the spec's arithmetic is off.
+The manual's numbers (docs/collapse.md §3.3 well-posed ranges and Barker-Gray A_-, §6.1 I_theta) are
+re-derived here from the formulas, so a test fails if either the code or the manual's arithmetic is off.
 """
 
 import numpy as np
@@ -43,7 +43,7 @@ def test_mu_of_I_limits_and_midpoint():
 
 
 def test_unregularised_viscosity_gives_stress_invariant_mu_p():
-    """|tau| = eta |gamma_dot| = mu(I) p with I = |gamma_dot| d*/sqrt(phi p) (spec 3.1 check)."""
+    """|tau| = eta |gamma_dot| = mu(I) p with I = |gamma_dot| d*/sqrt(phi p) (docs/collapse.md §3.1)."""
     p = params()
     gd = np.array([1e-2, 0.3, 2.0, 50.0])
     pressure = np.array([0.5, 0.1, 1.0, 0.02])
@@ -105,8 +105,8 @@ def test_stop_friction_inverts_pouliquens_h_stop_law():
     assert rh.stop_friction(1e6 * L, 0.4, 0.7, L) == pytest.approx(0.4, rel=1e-5)
 
 
-def test_well_posed_ranges_match_spec_section_2_1():
-    """Spec 2.1 table [C]: Jop [1.9e-2, 0.85], seed [2.1e-2, 0.80], Lagree [1.4e-2, 1.8]."""
+def test_well_posed_ranges_match_the_manual_table():
+    """docs/collapse.md §3.3 table: Jop [1.9e-2, 0.85], seed [2.1e-2, 0.80], Lagree [1.4e-2, 1.8]."""
     for parameters, (lo, hi) in ((JOP, (1.9e-2, 0.85)), (SEED, (2.1e-2, 0.80)),
                                  (dict(mu_s=0.32, mu_2=0.60, I_0=0.4), (1.4e-2, 1.8))):
         lower, upper = rh.well_posed_range(**parameters)
@@ -117,10 +117,10 @@ def test_well_posed_ranges_match_spec_section_2_1():
 
 
 def test_barker_gray_constants_and_continuity():
-    """Spec 2.1 [C]: Jop parameters, alpha = 1.9 give I_1N = 0.0194 and A_- = 2.98e3.
+    """docs/collapse.md §3.3: Jop parameters, alpha = 1.9 give I_1N = 0.0194 and A_- = 2.98e3.
 
     Checked here: those numbers hold for mu_inf = 0; with the tutorial's mu_inf = 0.05 they are
-    0.01917 and 2.968e3 (the spec's sentence puts them next to mu_inf = 0.05).
+    0.01917 and 2.968e3 (not, as they are easily quoted, for mu_inf = 0.05).
     """
     I1, A = rh.barker_gray_constants(**JOP, alpha=1.9, mu_inf=0.0)
     assert I1 == pytest.approx(0.0194, rel=0.005) and A == pytest.approx(2.98e3, rel=0.005)
@@ -135,7 +135,7 @@ def test_barker_gray_constants_and_continuity():
 
 @pytest.mark.parametrize("theta, I_theta", [(22, 0.026), (24, 0.089), (25, 0.133), (28, 0.374)])
 def test_bagnold_inertial_number_check_values(theta, I_theta):
-    """Spec 4 T1 check values (Jop parameters); the profile's surface velocity from the corrected formula."""
+    """T1 check values (docs/collapse.md §6.1, Jop parameters); the surface velocity from the formula there."""
     u, p, I = rh.bagnold(np.array([0.0, 1.0]), 1.0, np.radians(theta), **JOP, d_star=0.05, phi=0.6)
     assert I == pytest.approx(I_theta, abs=1.5e-3)
     assert u[0] == 0.0 and p[1] == 0.0

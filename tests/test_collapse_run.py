@@ -1,5 +1,5 @@
 """Collapse runs through the CLI: a coarse a = 1 collapse to arrest inside the runout gate, what a run
-writes, two ranks equal to one, and the failure modes that must stop with a diagnosis (spec 5)."""
+writes, two ranks equal to one, and the failure modes that must stop with a diagnosis (docs/collapse.md §4.5)."""
 
 import csv
 
@@ -98,7 +98,7 @@ def test_coarse_a1_writes_its_outputs(coarse_a1):
 
 @pytest.mark.slow
 def test_planar_a142_deposit_matches_contact_dynamics(cli, tmp_path):
-    """Spec T5: the planar Lagree et al. 2011 case (a = 1.42, its coarsest allowed mesh L0/20) ends
+    """T5 (docs/collapse.md §6.6): the planar Lagree et al. 2011 case (a = 1.42, its coarsest allowed mesh L0/20) ends
     within 10 % of the contact-dynamics deposit (int |h - h_DCM| / int h_DCM, about 3 min serial).
     Measured: 8.8 % with the added floor (runout 2.72 against the DCM's 3.33 at the same
     threshold), 5.1 % with Lagree's max (3.60); docs/collapse_study.md."""
@@ -111,7 +111,7 @@ def test_planar_a142_deposit_matches_contact_dynamics(cli, tmp_path):
 
 
 def test_small_a_deposit_is_a_truncated_cone_at_the_repose_slope(cli, tmp_path):
-    """Spec 4, small-a deposit (Lajeunesse et al. 2004): at a = 0.5 the top is (nearly) not reached and the
+    """Small-a deposit (docs/collapse.md §3.12, Lajeunesse 2004): at a = 0.5 the top is (nearly) not reached and the
     sheared rim rests at arctan mu_s +- 3 deg. Measured: h_inf/h0 0.956, rim 20.9 deg against 21.8 at
     h = r0/10 (0.964, 20.6 deg at h = d); about 12 s."""
     out = tmp_path / "a0p5"
@@ -123,7 +123,8 @@ def test_small_a_deposit_is_a_truncated_cone_at_the_repose_slope(cli, tmp_path):
 @pytest.mark.slow
 def test_planar_small_a_rim_matches_contact_dynamics(cli, tmp_path):
     """The planar Lagree a = 0.5 case: its rim rests where the DCM's does (13.8 deg, below arctan 0.32 =
-    17.7 deg, so the spec's +- 3 deg about mu_s does not hold for the DCM itself). Measured 14.0 deg; 35 s."""
+    17.7 deg, so the +- 3 deg about mu_s of docs/collapse.md §3.12 does not hold for the DCM itself).
+    Measured 14.0 deg; 35 s."""
     out = tmp_path / "l0p5"
     s = run_summary(cli, [CASES / "collapse" / "lagree2011_a0p5.yaml", "--set", "output.xdmf=false"], out)
     dcm_angle = np.degrees(np.arctan(s["rim_slope_dcm"]))

@@ -1,4 +1,4 @@
-"""The incline FEM solution against the exact laminar quadrature, the solve_bvp peer and spec Table 2."""
+"""The incline FEM solution against the exact laminar quadrature, the solve_bvp peer and docs/incline.md §6.2."""
 
 import numpy as np
 import pytest
@@ -45,7 +45,7 @@ def test_spec_plane_slope(fem):
 
 @pytest.mark.parametrize("model", ["zero_order", "first_order"])
 def test_agrees_with_solve_bvp(fem, peer, model):
-    """Default resolution (200 P2 cells) against solve_bvp at tol 1e-10: the spec 7 target is 1e-8."""
+    """Default resolution (200 P2 cells) against solve_bvp at tol 1e-10: the target is 1e-8 (docs/incline.md §6.4)."""
     s = fem[model]["solution"].scalars
     f = peer[model].fields(np.array([0.0, 1.0]))
     assert abs(s["u_surface"] - f["u"][1]) < 1e-8
@@ -64,7 +64,7 @@ def test_first_integral_of_first_order(fem):
 
 
 def test_laminar_converges_to_quadrature_at_order_four():
-    """u and n of the laminar model against the exact quadrature of spec section 5, P2."""
+    """u and n of the laminar model against the exact quadrature of docs/incline.md §3.7, P2."""
     exact = ref.laminar_quadrature(ref.default_parameters())
     errors = []
     cells = (10, 20, 40, 80)
@@ -97,11 +97,11 @@ def test_summary_scalars_converge(model):
 def test_setting_theta_brings_sin_and_cos_along():
     """InclineProblem.set(theta_deg=...) changes the weight terms too (it once left sin and cos at the
     old angle): its parameters equal those of a problem built at the new angle."""
-    from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh, parameter_values
+    from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh
 
     case = validate_case({"scene": "incline", "physics": {"model": "zero_order"}, "mesh": {"cells": 8}})
-    problem = InclineProblem(interval_mesh(8), "zero_order", parameter_values(case.physics), 2, {})
+    problem = InclineProblem(interval_mesh(8), "zero_order", case.physics.parameters(), 2, {})
     problem.set(theta_deg=20.0)
-    at_20 = parameter_values(validate_case({"scene": "incline", "physics": {"model": "zero_order", "theta_deg": 20.0},
-                                            "mesh": {"cells": 8}}).physics)
-    assert problem.values() == pytest.approx(at_20, rel=1e-14)
+    at_20 = validate_case({"scene": "incline", "physics": {"model": "zero_order", "theta_deg": 20.0},
+                           "mesh": {"cells": 8}}).physics.parameters()
+    assert problem.values() == pytest.approx(vars(at_20), rel=1e-14)

@@ -13,7 +13,7 @@ from dolfinx import fem
 from fem_granular.case import validate_case
 from fem_granular.scenes.incline import closures as c
 from fem_granular.scenes.incline.forms import FIELDS, Fields, strong_residuals
-from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh, parameter_values
+from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh
 
 
 def exact(p, y):
@@ -25,7 +25,7 @@ def exact(p, y):
 
 
 def l2_errors(model, cells, degree):
-    values = parameter_values(validate_case({"scene": "incline"}).physics)
+    values = validate_case({"scene": "incline"}).physics.parameters()
     names = FIELDS[model]
 
     def source(name):
@@ -41,7 +41,7 @@ def l2_errors(model, cells, degree):
     p, y = problem.p, problem.y
     ex = exact(p, y)
     # Start near (not at) the exact solution: Newton must still do the work.
-    start = {"u": lambda s: values["sigma"] - 1.8 * s, "n": lambda s: values["nu_b"] / values["nu_m"] - 0.1 * s,
+    start = {"u": lambda s: values.sigma - 1.8 * s, "n": lambda s: values.nu_b / values.nu_m - 0.1 * s,
              "T": lambda s: 0.1 + 0 * s, "e": lambda s: 0.15 + 0 * s}
     problem.set_initial(**{k: start[k] for k in names})
     problem.solve()

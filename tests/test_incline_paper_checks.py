@@ -1,4 +1,4 @@
-"""The paper's qualitative results, as the spec's acceptance checks A1-A9 (incline_keps.md 3.6),
+"""The paper's qualitative results, as the acceptance checks A1-A9 of docs/incline.md §6.3,
 on the bundled figure cases themselves."""
 
 import numpy as np

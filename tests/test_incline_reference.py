@@ -1,4 +1,4 @@
-"""Checks of the solve_bvp peer solver of the incline BVP (spec sections 3.5, 3.6, 5, 6); no dolfinx."""
+"""Checks of the solve_bvp peer solver of the incline BVP (docs/incline.md §3.7, §6.2-6.4); no dolfinx."""
 
 import math
 
@@ -92,7 +92,7 @@ def test_laminar_quadrature_requires_no_friction(p):
         ref.laminar_quadrature(ref.with_parameter(p, "S_1", 0.008))
 
 
-# --- spec Table 2 ----------------------------------------------------------------------------------
+# --- Table 2 of docs/incline.md §6.2 ---------------------------------------------------------------
 
 
 def test_table2(solutions):
@@ -108,7 +108,7 @@ def test_table2(solutions):
     assert not misses, "Table 2 entries not reproduced:\n" + "\n".join(misses)
 
 
-# --- exact first integrals (spec section 6, item 2) ------------------------------------------------
+# --- exact first integrals (docs/incline.md §3.6) --------------------------------------------------
 
 
 def test_first_order_branch_integral(p, solutions):
@@ -132,7 +132,7 @@ def test_momentum_first_integrals(p, solutions, model):
     assert np.abs(cl.shear_stress(f["n"], f["T"], f["du"], p) - tau_exact).max() < 1e-4  # trapezoid O(h^2)
 
 
-# --- acceptance checks of spec section 3.6 ---------------------------------------------------------
+# --- acceptance checks of docs/incline.md §6.3 -----------------------------------------------------
 
 
 def _at(sols, y, name):

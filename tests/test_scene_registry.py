@@ -57,7 +57,7 @@ def test_python_api_runs_a_scene_case_with_overrides(tmp_path):
 
 
 def test_python_api_reports_a_failed_run_as_the_command_line_does(tmp_path):
-    """B1 in the seed's wall case packs (README): code 3, the folder left .partial, no summary."""
+    """B1 in the seed's wall case packs (docs/vibrocell.md §6.9): code 3, the folder left .partial, no summary."""
     from conftest import CASES
 
     result = run(CASES / "vibrocell" / "walls_V3_brey.yaml", tmp_path / "b1")

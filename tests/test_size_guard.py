@@ -52,11 +52,11 @@ def _within(estimate, real, factor):
     ("incline/fig2_zero_order.yaml", ("mesh.cells=30", "mesh.degree=3")),
 ])
 def test_incline_estimate_is_the_problems_dofs(name, overrides):
-    from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh, parameter_values
+    from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh
 
     case = _case(name, *overrides)
     size = estimate_size(case)
-    problem = InclineProblem(interval_mesh(case.mesh.cells), case.physics.model, parameter_values(case.physics),
+    problem = InclineProblem(interval_mesh(case.mesh.cells), case.physics.model, case.physics.parameters(),
                              case.mesh.degree)
     assert size["cells"] == case.mesh.cells
     assert size["dofs"] == problem.dofs

@@ -23,7 +23,7 @@ def record(V_star, restitution, variant):
 
 
 def test_calibrated_point_converges_to_the_calibrated_column():
-    """V* = 3, e = 0.98 with ln phi: the calibration of spec section 10 (peak 0.195 at y 6.5, 99 % of the
+    """V* = 3, e = 0.98 with ln phi: the calibration of docs/vibrocell.md §6.12 (peak 0.195 at y 6.5, 99 % of the
     mass below 23.6), the grain count kept, the energy balanced."""
     r = record(3.0, 0.98, stab.LOG_DENSITY)
     assert r["status"] == CONVERGED, r["message"]

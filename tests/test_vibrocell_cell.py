@@ -1,6 +1,6 @@
 """The 2D vibrated cell: elastic walls reproduce the 1D column (with a spurious velocity that falls
 with the mesh), swapping the wall restitutions mirrors the roll, the grain count and the global
-energy balance hold, and the roll turns the way the physics says (spec sections 5.3, 7, 8, 10)."""
+energy balance hold, and the roll turns the way the physics says (docs/vibrocell.md §3.10, §4.4, §6.5, §6.12)."""
 
 import numpy as np
 import pytest
@@ -26,7 +26,7 @@ def cell_case(cells_x, cells_y, e_left=1.0, e_right=1.0, dimension=2, closure="g
 
 def test_elastic_walls_2d_matches_the_column_and_spurious_flow_falls():
     """With elastic walls the 2D solution is the 1D column up to a discretisation error: the
-    hydrostatic balance is not exact with P2/P1 (spec 10), so a spurious flow remains, and both it
+    hydrostatic balance is not exact with P2/P1 (docs/vibrocell.md §4.4), so a spurious flow remains, and both it
     and the 2D-1D difference must fall with the vertical spacing (measured: second order for the
     difference, about fourth order for the speed)."""
     differences, speeds, omegas = [], [], []
@@ -70,8 +70,8 @@ def test_mirror_symmetry_flips_the_roll(mirrored):
 
 def test_dissipative_left_wall_turns_the_roll_anticlockwise_and_pulls_it_left(mirrored):
     roll = mirrored["left"]["roll"]
-    assert roll["omega_roll"] > 0  # down at the cold left wall, up in the interior (spec 7)
-    assert roll["roll_centre_x"] < 6.6 / 2 - 0.2  # spec 10: 2.69 on a 16 x 64 mesh
+    assert roll["omega_roll"] > 0  # down at the cold left wall, up in the interior (docs/vibrocell.md §3.10, §6.5)
+    assert roll["roll_centre_x"] < 6.6 / 2 - 0.2  # docs/vibrocell.md §6.8: 2.68 on 16 x 64 (prototype: 2.69)
     diag = mirrored["left"]["diag"]
     _, _, T_left = diag["profiles"]["left"]
     _, _, T_right = diag["profiles"]["right"]
@@ -88,9 +88,9 @@ def test_grain_count_and_energy_balance(mirrored):
 
 
 def test_jr_roll_is_weaker_than_gd(mirrored):
-    """Seed Figure 8 / spec 10: JR (no mu term, smaller inelastic corrections) drives a weaker roll."""
+    """Seed Figure 8, docs/vibrocell.md §6.5: JR (no mu term, smaller inelastic corrections) drives a weaker roll."""
     (jr,) = solve_family(cell_case(6, 24, 0.62, 0.79, closure="jenkins_richman"), MPI.COMM_WORLD)
     gd = mirrored["left"]["roll"]["omega_roll"]
     assert 0 < jr["roll"]["omega_roll"] < gd
-    assert jr["roll"]["omega_roll"] / gd == pytest.approx(0.96, abs=0.03)  # spec 10: 4 % weaker
+    assert jr["roll"]["omega_roll"] / gd == pytest.approx(0.96, abs=0.03)  # docs/vibrocell.md §6.12: 4 % weaker
     assert jr["roll"]["roll_centre_x"] < 6.6 / 2 - 0.2  # shifted left in every closure

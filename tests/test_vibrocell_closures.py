@@ -1,4 +1,4 @@
-"""Vibrocell closures (spec vibro_cell.md sections 1-3, 6.1): tables, cross-limits, g0 and its cap, UFL."""
+"""Vibrocell closures (docs/vibrocell.md §3, §6.1): tables, cross-limits, g0 and its cap, UFL."""
 
 import math
 
@@ -15,7 +15,7 @@ SQRT_PI = math.sqrt(math.pi)
 COEFFICIENTS = ("pressure", "shear_viscosity", "bulk_viscosity", "conductivity", "mu_coefficient", "dissipation",
                 "cooling_rate")
 
-# Spec 3.1 table, as printed: alpha, phi, c*, zeta*, eta*, gamma*, kappa*, mu*, p*.
+# The table of docs/vibrocell.md §3.5, as printed: alpha, phi, c*, zeta*, eta*, gamma*, kappa*, mu*, p*.
 GD_TABLE = [
     ("1.00", "0.1", "0", "0", "1.248158", "0.212381", "1.407383", "0", "1.52126"),
     ("0.98", "0.0", "-0.009078", "0.016486", "1.008269", "0", "1.009868", "0.020566", "1"),
@@ -57,12 +57,12 @@ def test_jenkins_richman_is_garzo_dufty_at_e_one():
 
 
 def test_jenkins_richman_spec_numbers_at_phi_02():
-    """Spec 3.3 quotes 'units rho_p d sqrt(Theta) with m = d = 1', i.e. rho_p = 6/pi: our values times 6/pi."""
+    """docs/vibrocell.md §3.4 quotes units rho_p d sqrt(Theta) with m = d = 1 (rho_p = 6/pi): ours times 6/pi."""
     phi, m_units = 0.2, 6 / math.pi
     assert jr.shear_viscosity(phi, 1.0, 1.0) == pytest.approx(0.191687029, rel=1e-8)
     for name, printed in (("shear_viscosity", 0.366095), ("bulk_viscosity", 0.202036), ("conductivity", 1.581663)):
         assert abs(getattr(jr, name)(phi, 1.0, 0.9) * m_units - printed) <= 5e-7, name
-    # The J, M forms as written in spec 3.3 (the module multiplies them out).
+    # The J, M forms as written in docs/vibrocell.md §3.4 (the module multiplies them out).
     G = phi * rdf.g0(phi)
     assert jr.shear_viscosity(phi, 2.0, 1.0) == pytest.approx(8 * jr.J_factor(G) / (5 * SQRT_PI) * phi * G * 2**0.5,
                                                               rel=1e-14)
@@ -147,8 +147,8 @@ def test_cooling_rate_is_dissipation_over_energy(name):
 
 
 def test_cooling_rates_of_spec_6_1():
-    """Spec 6.1: JR zeta = (8/sqrt pi)(1 - e^2) phi g0 sqrt(Theta); GD zeta = zeta* (96 phi/(5 sqrt pi)) sqrt(Theta);
-    they differ by GD's (1 + 3c*/32) only, consistent with spec 1.2's Gamma and 3.3's JR Gamma."""
+    """docs/vibrocell.md §6.1: JR zeta = (8/sqrt pi)(1 - e^2) phi g0 sqrt(Theta); GD zeta = zeta* (96 phi/(5 sqrt pi))
+    sqrt(Theta); they differ by GD's (1 + 3c*/32) only, consistent with the Gamma of GD (§3.5) and JR (§3.4)."""
     phi, Theta, e = np.array([0.05, 0.2, 0.4, 0.55]), np.array([1.0, 4.0, 0.25, 9.0]), 0.8
     g0 = rdf.g0(phi)
     np.testing.assert_allclose(jr.cooling_rate(phi, Theta, e), 8 / SQRT_PI * (1 - e**2) * phi * g0 * Theta**0.5,
@@ -163,7 +163,7 @@ def test_cooling_rates_of_spec_6_1():
 
 @pytest.mark.parametrize("name", ["jenkins_richman", "garzo_dufty"])
 def test_haff_law(name):
-    """(3/2) phi dTheta/dt = -Gamma gives Theta0 / (1 + t/t0)^2 with t0 = 2 / zeta(Theta0) (spec 6.1)."""
+    """(3/2) phi dTheta/dt = -Gamma gives Theta0 / (1 + t/t0)^2 with t0 = 2/zeta(Theta0) (docs/vibrocell.md §6.1)."""
     closure, phi, e, Theta0 = CLOSURES[name], 0.25, 0.8, 4.0
     t0 = 2 / closure.cooling_rate(phi, Theta0, e)
     t = np.linspace(0, 5 * t0, 6)

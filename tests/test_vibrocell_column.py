@@ -1,5 +1,5 @@
 """The vibrocell equations on the 1D column against exact solutions: the dilute vibrated column
-with the mu term (spec 6.3), the isothermal atmosphere (6.2) and Haff's law (6.1)."""
+with the mu term (docs/vibrocell.md §6.3), the isothermal atmosphere (§6.2) and Haff's law (§6.1)."""
 
 import math
 

@@ -79,7 +79,7 @@ def test_march_from_the_atmosphere_keeps_mass_and_settles():
     assert res.mass_error < 1e-13
     assert np.all(res.phi > 0) and np.all(res.Theta > 0)
     assert res.dt_limit.startswith("thermal diffusion")
-    assert res.Theta_base < 33.0  # cooled from the initial 33.5
+    assert res.Theta_base < 33.0  # cooled from the initial 33.76
 
 
 def test_2d_mirror_symmetry_and_mass():

@@ -1,4 +1,4 @@
-"""The seed's qualitative results (spec section 8) in the calibrated dilute regime (README):
+"""The seed's qualitative results (docs/vibrocell.md §6.8) in the calibrated dilute regime (§6.7):
 40 grains in the 6.6 d cell, 0.15 x the derived base input, e = 0.98."""
 
 import pytest
@@ -34,13 +34,13 @@ def test_thermal_inversion_with_the_mu_term_only(V6):
     for closure in ("garzo_dufty", "brey", "jenkins_richman_mu"):
         assert V6[closure]["inversion_height"] is not None, closure
         assert 25 < V6[closure]["inversion_height"] < 50, (closure, V6[closure]["inversion_height"])
-    # spec 10: the GD minimum near y* = 38.5 with Theta* = 7.24
+    # the prototype (docs/vibrocell.md §6.12): the GD minimum near y* = 38.5 with Theta* = 7.24
     assert V6["garzo_dufty"]["inversion_height"] == pytest.approx(38.5, abs=1.5)
     assert V6["garzo_dufty"]["Theta_min"] == pytest.approx(7.24, rel=0.03)
 
 
 def test_jr_and_gd_agree_in_the_bed(V6):
-    """Spec 10: JR within about 1 % of GD below y* = 30 (seed: the Theta profiles agree for y* < 30)."""
+    """docs/vibrocell.md §6.12: JR within about 1 % of GD below y* = 30 (seed: the Theta profiles agree for y* < 30)."""
     import numpy as np
 
     y, _, T_gd = V6["garzo_dufty"]["profiles"]["centre"]
@@ -57,7 +57,7 @@ def test_stronger_shaking_makes_a_thinner_taller_bed(V3, V6):
     assert gd6["phi_peak"] < V3["phi_peak"]
     assert gd6["bed_height"] > V3["bed_height"]
     assert gd6["phi_peak_height"] > V3["phi_peak_height"]
-    # spec 10's calibrated numbers: V* = 3 peak 0.195 at y* = 6.5, 99 % of the mass below 23.6;
+    # the prototype's numbers (docs/vibrocell.md §6.12): V* = 3 peak 0.195 at y* = 6.5, 99 % of the mass below 23.6;
     # V* = 6 peak 0.097 at y* = 16 with 99 % below 52.5
     assert V3["phi_peak"] == pytest.approx(0.195, rel=0.03) and V3["bed_height"] == pytest.approx(23.6, rel=0.03)
     assert gd6["phi_peak"] == pytest.approx(0.097, rel=0.03) and gd6["bed_height"] == pytest.approx(52.5, rel=0.03)
@@ -65,7 +65,7 @@ def test_stronger_shaking_makes_a_thinner_taller_bed(V3, V6):
 
 def test_seed_loading_packs_and_stops_with_a_diagnosis(cli, tmp_path):
     """The seed's 256 grains with the derived (uncalibrated) base input: a dense, Leidenfrost-like bed
-    (spec 6.4) that the continuum cannot carry to a steady state; the run must stop loudly."""
+    (docs/vibrocell.md §6.7) that the continuum cannot carry to a steady state; the run must stop loudly."""
     from conftest import CASES
 
     out = tmp_path / "seed"
@@ -89,7 +89,7 @@ def _stopped_at(stderr):
 
 def test_brey_b1_in_the_wall_case_packs_against_the_dissipative_wall(cli, tmp_path):
     """B1 in physical time from the elastic-wall state: the gas packs against the e_w = 0.62 wall near
-    t = 10.6 (16 x 64 cells: t = 11.6 at y = 5.2), and the run stops there with exit 3 and its history."""
+    t = 10.6 (16 x 64 cells: t = 11.1 at y = 5.2), and the run stops there with exit 3 and its history."""
     import csv
 
     from conftest import CASES
@@ -108,7 +108,7 @@ def test_brey_b1_in_the_wall_case_packs_against_the_dissipative_wall(cli, tmp_pa
 def test_brey_b1_conductivity_is_what_packs_the_wall_layer():
     """Swapping one coefficient between B1 and B2 (JR + Brey's mu): B2 with B1's conductivity packs at the
     wall like B1; B1 with B2's (JR's) conductivity does not. Brey's mu term and the dissipation do not
-    decide it (README)."""
+    decide it (docs/vibrocell.md §6.9)."""
     from dataclasses import replace
 
     from fem_granular.scenes.vibrocell import closures
@@ -141,7 +141,7 @@ def test_brey_b1_conductivity_is_what_packs_the_wall_layer():
 
 def test_brey_b1_transient_settles_on_the_steady_roll():
     """Where B1 has a state (delta_e = -0.1), physical time from the elastic-wall state settles on the
-    steady solver's roll: omega* 6.374e-2, 18 to 32 times GD's (README)."""
+    steady solver's roll: omega* 6.374e-2, 18 to 32 times GD's (docs/vibrocell.md §6.9)."""
     from fem_granular.scenes.vibrocell.roll import roll_diagnostics, streamfunction
     from fem_granular.scenes.vibrocell.scene import solve_transient
 

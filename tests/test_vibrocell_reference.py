@@ -1,4 +1,4 @@
-"""Checks of the analytic vibro-cell references (spec 6.1-6.3); pure numpy/scipy, no dolfinx."""
+"""Checks of the analytic vibro-cell references (docs/vibrocell.md §6.1-§6.3); pure numpy/scipy, no dolfinx."""
 
 import math
 
@@ -8,7 +8,7 @@ from scipy.integrate import quad, solve_bvp, solve_ivp
 
 from fem_granular.scenes.vibrocell import reference as ref
 
-# spec 6.3 reference numbers: (alpha, N_A) -> fractions xi/xi0 and T* there (digits as printed)
+# docs/vibrocell.md §6.3 reference numbers: (alpha, N_A) -> fractions xi/xi0 and T* there (digits as printed)
 PROFILE = {
     (0.9, 2.0): ([0.5, 0.1, 0.01, 1e-3, 1e-4], ["13.9367", "13.1322", "17.1807", "22.7207", "30.0502"]),
     (0.98, 1.0): ([0.5, 0.1, 0.01], ["201.234", "205.41", "215.37"]),
@@ -51,7 +51,7 @@ def col098():
     ],
 )
 def test_dilute_star_matches_spec_table(alpha, c, zeta, eta, kappa, mu):
-    """The phi = 0 rows of spec 3.1's table (GD99 at phi -> 0 = Brey 1998, spec 3.2)."""
+    """The phi = 0 rows of the table of docs/vibrocell.md §3.5 (GD99 at phi -> 0 = Brey 1998, §3.6)."""
     s = ref.dilute_star(alpha)
     for got, printed in [(s.c_star, c), (s.zeta_star, zeta), (s.eta_star, eta), (s.kappa_star, kappa), (s.mu_star, mu)]:
         assert agrees(got, printed), (got, printed)
@@ -60,21 +60,21 @@ def test_dilute_star_matches_spec_table(alpha, c, zeta, eta, kappa, mu):
 def test_unit_conversions():
     assert ref.phi_from_n(6.0 / math.pi) == pytest.approx(1.0, rel=1e-15)
     assert ref.n_from_phi(ref.phi_from_n(0.3)) == pytest.approx(0.3, rel=1e-15)
-    assert ref.load_from_NA(38.79) == pytest.approx(20.31, abs=5e-3)  # spec 1.2: N = 256 grains
+    assert ref.load_from_NA(38.79) == pytest.approx(20.31, abs=5e-3)  # docs/vibrocell.md §6.7: N = 256 grains
     assert ref.NA_from_load(ref.load_from_NA(2.0)) == pytest.approx(2.0, rel=1e-15)
     assert ref.number_from_fem(ref.fem_from_number(1.7)) == pytest.approx(1.7, rel=1e-15)
     # the base flux is linear in the contact density: J* (FEM) = (pi/6) J (number units)
     J = ref.base_energy_flux(0.07, 20.0, 3.0, 0.8)
     J_fem = ref.base_energy_flux(ref.phi_from_n(0.07), 20.0, 3.0, 0.8)
     assert J_fem == pytest.approx(float(ref.fem_from_number(J)), rel=1e-15)
-    # e_b = 1: J_in = 2 rho V^2 sqrt(2 Theta/pi) (spec 4.1); e_b < 1: zero at the thermostat Theta_b
+    # e_b = 1: J_in = 2 rho V^2 sqrt(2 Theta/pi) (docs/vibrocell.md §3.7); e_b < 1: zero at the thermostat Theta_b
     assert ref.base_energy_flux(0.3, 5.0, 2.0) == pytest.approx(2 * 0.3 * 4 * math.sqrt(10 / math.pi), rel=1e-15)
     e_b, V = 0.7, 2.0
     Theta_b = (1 + 3 * e_b) * V**2 / (2 * (1 - e_b))
     assert abs(ref.base_energy_flux(0.3, Theta_b, V, e_b)) < 1e-12
 
 
-# --- spec 6.3 reference numbers -------------------------------------------------------------------
+# --- docs/vibrocell.md §6.3 reference numbers -----------------------------------------------------
 
 
 def test_spec_numbers_alpha_09(col09):
@@ -91,7 +91,7 @@ def test_spec_numbers_alpha_09(col09):
     assert agrees(c.top_slope, "0.1214")
     assert agrees(c.T_min, "12.436")
     assert agrees(c.z_min, "22.13")
-    assert 12.515 < c.z_min < 33.071  # spec: the minimum lies between the first two profile points
+    assert 12.515 < c.z_min < 33.071  # docs/vibrocell.md §6.3: the minimum lies between the first two profile points
 
 
 def test_spec_numbers_alpha_098(col098):
@@ -104,7 +104,7 @@ def test_spec_numbers_alpha_098(col098):
     for got, printed in zip(c.z_of_xi(xi), Z_ROUNDED[(0.98, 1.0)]):
         assert agrees(got, printed), (got, printed)
     assert agrees(c.top_slope, "0.0208")
-    # near-elastic isothermal estimate (spec 6.3): 204.79 by the formula, within 1 % of T0
+    # near-elastic isothermal estimate (docs/vibrocell.md §6.3): 204.79 by the formula, within 1 % of T0
     est = ref.near_elastic_isothermal_T(0.98, 1.0, 3.0)
     assert agrees(est, "204.79")
     assert abs(est / c.T0 - 1) < 0.01
@@ -206,12 +206,12 @@ def test_mu_zero_column_is_flat_at_top():
     assert c.T0 != pytest.approx(ref.dilute_column(0.9, 2.0, 3.0).T0, rel=1e-3)
 
 
-# --- spec 6.2 isothermal atmosphere ---------------------------------------------------------------
+# --- docs/vibrocell.md §6.2 isothermal atmosphere -------------------------------------------------
 
 
 def test_atmosphere_integrand_is_cs_dpZ_over_phi():
     s = np.linspace(0.01, 0.6, 25)
-    g0 = lambda x: (1 - x / 2) / (1 - x) ** 3  # noqa: E731  (spec 2, CS branch)
+    g0 = lambda x: (1 - x / 2) / (1 - x) ** 3  # noqa: E731  (docs/vibrocell.md §3.2, CS branch)
     pZ = lambda x: x * (1 + 4 * x * g0(x))  # noqa: E731
     h = 1e-20
     dpZ = np.imag(pZ(s + 1j * h)) / h  # complex step: exact to rounding
@@ -261,7 +261,7 @@ def test_dense_atmosphere_limits():
         ref.isothermal_atmosphere(0.01, 0.3, 50.0, dense=True)  # would pass the CS branch (0.49)
 
 
-# --- spec 6.1 Haff ------------------------------------------------------------------------------------
+# --- docs/vibrocell.md §6.1 Haff ----------------------------------------------------------------------
 
 
 def test_haff_law():

@@ -1,6 +1,6 @@
 # Seed Figures 3-4: V* = 6, elastic walls (the 1D column), each closure on one plot.
 # Thermal inversion (a temperature minimum, then an upturn) with GD and Brey, none with JR.
-# Calibration (spec 6.4, README): 40 grains and 0.15 x J_in give the dilute gas the paper shows;
+# Calibration (docs/vibrocell.md §6.7): 40 grains and 0.15 x J_in give the dilute gas the paper shows;
 # the seed's 256 grains with the derived base input make a dense Leidenfrost bed instead.
 scene: vibrocell
 title: "V* = 6, elastic walls: profiles per closure (seed Figures 3-4)"

@@ -1,6 +1,6 @@
 # Seed Figure 8 for Brey's B1 closure: omega* against delta_e where B1 has an admissible state.
 # At |delta_e| = 0.3 the gas packs against the dissipative wall (as in walls_V3_brey.yaml), so the
-# family stops at 0.2. Calibrated dilute regime (README).
+# family stops at 0.2. Calibrated dilute regime (docs/vibrocell.md §6.7).
 scene: vibrocell
 title: "omega* against delta_e, B1 (Brey), V* = 3"
 physics: {closure: brey, restitution: 0.98}

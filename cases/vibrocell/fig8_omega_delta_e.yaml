@@ -1,5 +1,5 @@
 # Seed Figure 8: roll angular velocity omega* against the wall asymmetry delta_e = e_wL - e_wR
-# (one wall elastic, the other 1 - |delta_e|), V* = 3, per closure. Calibrated dilute regime (README).
+# (one wall elastic, the other 1 - |delta_e|), V* = 3, per closure. Calibrated dilute regime (docs/vibrocell.md §6.7).
 scene: vibrocell
 title: "omega* against delta_e, V* = 3 (seed Figure 8)"
 physics: {closure: garzo_dufty, restitution: 0.98}

@@ -2,7 +2,7 @@
 # derived base input (no calibration factor), marched in physical time from the seed's initial state
 # (uniform density). Expected result: exit 3 near t = 19, a layer packs (phi > 0.635) against the left
 # wall at y ~ 17 above a hot dilute base layer: a Leidenfrost-like bed outside kinetic theory, no
-# steady gas (README, "The seed's regime"). The 1D column (elastic walls) packs too, at t ~ 35.
+# steady gas (docs/vibrocell.md §6.7). The 1D column (elastic walls) packs too, at t ~ 35.
 scene: vibrocell
 title: "the seed's 256 grains, derived base input, V* = 3, e_wL = 0.62, e_wR = 0.79, physical time"
 mode: transient

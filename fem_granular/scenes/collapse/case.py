@@ -1,6 +1,6 @@
-"""The collapse case schema: every key with its meaning, unit and symbol (spec collapse_mu_i.md).
+"""The collapse case schema: every key with its meaning, unit and symbol (docs/collapse.md §2, §5).
 
-Dimensionless units (spec 3.5): length r0, velocity sqrt(g r0), time sqrt(r0/g), pressure
+Dimensionless units (docs/collapse.md §1.2): length r0, velocity sqrt(g r0), time sqrt(r0/g), pressure
 rho_b g r0 (rho_b = phi rho_s), viscosity rho_b sqrt(g r0^3).
 """
 
@@ -28,9 +28,11 @@ class Physics(Strict):
     aspect_ratio: float = key(1.0, "initial aspect ratio of the column, h0/r0", "1", "a", gt=0, le=30)
     r0: float = key(0.035, "initial column radius (half-width in planar mode)", "m", "r_0", gt=0)
     d: float = key(0.002, "grain diameter", "m", "d", gt=0)
-    rho_s: float = key(2500.0, "grain (solid) density; enters I and the dimensional outputs", "kg m^-3", "ρ_s", gt=0)
+    rho_s: float = key(2500.0, "grain (solid) density, recorded with the case: no result depends on it "
+                         "(in r0, sqrt(g r0) and rho_b g r0, I = |gamma_dot| d* / sqrt(phi p))", "kg m^-3", "ρ_s", gt=0)
     phi: float = key(0.6, "solid volume fraction, rho_b = phi rho_s", "1", "φ", gt=0, lt=1)
-    g: float = key(9.81, "gravitational acceleration", "m s^-2", "g", gt=0)
+    g: float = key(9.81, "gravitational acceleration, recorded with the case: the results are in units of r0 and "
+                   "sqrt(r0/g)", "m s^-2", "g", gt=0)
     mu_s: float = key(0.4, "static friction coefficient mu(I = 0)", "1", "μ_s", gt=0)
     mu_2: float = key(0.7, "limiting friction coefficient mu(I -> inf) (mu_a in the seed)", "1", "μ_2", gt=0)
     I_0: float = key(0.3, "inertial number at which mu = (mu_s + mu_2)/2", "1", "I_0", gt=0)
@@ -59,7 +61,7 @@ class Physics(Strict):
 
 
 class Regularisation(Strict):
-    """Spec 3.1: R1 shear-rate regularisation, pressure floor, smooth cap and floor of the viscosity."""
+    """docs/collapse.md §3.4: R1 shear-rate regularisation, pressure floor, smooth cap and floor of the viscosity."""
 
     delta: float = key(1e-3, "shear-rate regularisation, |gamma_dot| -> sqrt(|gamma_dot|^2 + delta^2)",
                        "sqrt(g/r0)", "δ", gt=0, le=1)

@@ -1,4 +1,4 @@
-"""The contact-dynamics deposits of Lagree, Staron & Popinet 2011 (spec 4, T5), for the planar cases.
+"""The contact-dynamics deposits of Lagree, Staron & Popinet 2011 (docs/collapse.md §6.6, T5), for the planar cases.
 
 Staron's 2D contact-dynamics (DCM) collapses at a = 0.5, 1.42, 6.26 are the runs Lagree et al. fitted
 their mu(I) continuum to; their deposits (Basilisk sandbox `ShapeTime.A-0*.dat`, surface profiles in

@@ -34,7 +34,7 @@ def tail_fraction(r, thickness, threshold, geometry="planar"):
 def rim_slope(r, thickness, lower=0.2, upper=0.6):
     """Surface slope -dh/dr of the deposit's outer flank: the least-squares line through the samples met
     walking in from the edge, from the last one thicker than ``lower`` times the maximum to the first
-    thicker than ``upper`` times it (spec 4, small-a deposit: the sheared rim of a truncated cone rests
+    thicker than ``upper`` times it (docs/collapse.md §3.12, small-a deposit: the sheared rim of a truncated cone rests
     at about arctan mu_s). None if fewer than three samples lie there."""
     r, thickness = np.asarray(r, dtype=float), np.asarray(thickness, dtype=float)
     top = thickness.max()

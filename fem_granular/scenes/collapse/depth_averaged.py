@@ -6,7 +6,7 @@ Dimensionless (lengths r0, g = 1). With w = r (radial) or 1 (planar), h the thic
     d_t (w q) + d_r (w (q^2/h + h^2/2))    = (w' h^2/2) - w mu(I) h sgn(u)
 
 the basal friction of a Bagnold profile, with the depth-averaged inertial number
-I = (5/2) d* |u| / (h sqrt(phi h)) (Pouliquen & Forterre 2002; the profile of spec 4 T1 has
+I = (5/2) d* |u| / (h sqrt(phi h)) (Pouliquen & Forterre 2002; the profile of docs/collapse.md §6.1, T1, has
 mean velocity 3/5 of its surface value). Finite volumes: MUSCL (minmod) reconstruction of (h, u)
 with a hydrostatic reconstruction at wet/dry fronts, Rusanov fluxes, Heun in time, then an
 implicit friction step that stops a cell when |q| <= dt mu h (Mangeney-Castelnau et al. 2005).

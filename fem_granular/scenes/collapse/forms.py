@@ -1,4 +1,4 @@
-"""Weak forms of the collapse (spec 3.2): one code path for axisymmetric (r,z) and planar (x,z) flow.
+"""Weak forms of the collapse (docs/collapse.md §3.5, §4.1): one code path for axisymmetric (r,z) and planar (x,z) flow.
 
 The geometry enters only through :class:`Geometry`: a weight (r or 1) on every integral and the
 hoop strain u_r/r (or 0). Unknowns: velocity u = (u_r, u_z) and pressure p, x[0] = r, x[1] = z.

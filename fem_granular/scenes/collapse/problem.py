@@ -1,9 +1,9 @@
 """Set-up of a collapse: mesh, Taylor-Hood (u, p), the grain indicator psi, parameters as fem.Constant,
 boundary conditions, diagnostics.
 
-Unknowns (dimensionless, spec 3.5): w = (u, p) on P2^2 x P1; psi on P1 (from markers or a level
+Unknowns (dimensionless, docs/collapse.md §1.2): w = (u, p) on P2^2 x P1; psi on P1 (from markers or a level
 set). The (u, p) solve sees psi frozen at its last value; psi is advanced after each accepted step
-(a staggered scheme, spec 3.3).
+(a staggered scheme, docs/collapse.md §4.3).
 """
 
 from types import SimpleNamespace
@@ -135,7 +135,7 @@ class CollapseProblem:
         return bcs
 
     def initial_state(self):
-        """Column at rest with the hydrostatic pressure of the grains (spec 3.2: p = 0 would have no yield)."""
+        """Column at rest with the hydrostatic pressure of the grains (docs/collapse.md §3.7; p = 0: no yield)."""
         a = self.case.physics.aspect_ratio
         self.interface.seed_column(a)
         self.w.x.array[:] = 0.0

@@ -17,7 +17,7 @@ from fem_granular.scenes.collapse.rheology import friction, regularised_inertial
 
 
 def laws(a, geometry="axisymmetric"):
-    """The experimental laws at aspect ratio a (spec 1.1; prefactors tagged [S]/[M] there)."""
+    """The experimental laws at aspect ratio a (docs/collapse.md §3.12, with their [S]/[M] tags)."""
     out = {"runout_lube": lube_runout(a, geometry)}
     out["mean_thickness_lube"] = mean_thickness(a, out["runout_lube"], geometry)  # volume / footprint, in r0
     if geometry == "axisymmetric":
@@ -109,7 +109,7 @@ class Report:
                                case.physics.d_star),
         }
         _, r_last, thick_last, _ = self.profiles[-1]
-        slope = rim_slope(r_last, thick_last)  # spec 4: the sheared rim rests near arctan mu_s
+        slope = rim_slope(r_last, thick_last)  # docs/collapse.md §3.12: the rim rests near arctan mu_s
         summary.update(rim_slope=slope, rim_angle_deg=None if slope is None else math.degrees(math.atan(slope)),
                        repose_angle_deg=math.degrees(math.atan(case.physics.mu_s)))
         lacks = case.depth_averaged_lacks()
@@ -122,7 +122,7 @@ class Report:
                            t_stop_depth_averaged=cross["t_stop"])
         dcm = None
         deposit = dcm_deposit(a, case.physics.geometry)
-        if deposit is not None:  # Lagree 2011's contact-dynamics deposit (spec T5)
+        if deposit is not None:  # Lagree 2011's contact-dynamics deposit (T5, docs/collapse.md §6.6)
             scalars, dcm = compare(r_last, thick_last, deposit, case.diagnostics.front_thickness * case.physics.d_star)
             summary.update(scalars)
         if case.output.plots and run_dir.comm.rank == 0:

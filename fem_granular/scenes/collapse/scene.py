@@ -3,7 +3,7 @@
 Each accepted (u, p) step advances the level set with the new velocity, samples the diagnostics
 (one CSV row per step) and checks that the state is admissible: granular volume within its bound,
 psi bounded, the pile inside the box. The run stops when the granular kinetic energy has fallen
-below ``time.arrest_energy`` E_p(0) (spec 4, item 7), or at ``t_end``.
+below ``time.arrest_energy`` E_p(0) (docs/collapse.md §3.10), or at ``t_end``.
 """
 
 import logging
@@ -136,8 +136,8 @@ class CollapseRun:
             reg = case.regularisation
             raise AdmissibilityError(
                 f"the time step collapsed: {error}. With delta = {reg.delta:g} and eta_max = {reg.eta_max:g} the "
-                "yield term's Jacobian is near singular in static zones (spec 5): raise regularisation.delta or "
-                "lower regularisation.eta_max") from error
+                "yield term's Jacobian is near singular in static zones (docs/collapse.md §4.2): raise "
+                "regularisation.delta or lower regularisation.eta_max") from error
         self.solve_s = time.perf_counter() - t0
         if self.t_stop is None:  # the results are those of a flow still moving: say so where it is read
             log.warning("collapse: not arrested: the run ended by %s at t = %.4g (summary: arrested false, "

@@ -20,7 +20,7 @@ def plane_components(theta_deg):
 
 
 class Physics(Strict):
-    """Model choice and the dimensionless groups of (46)-(50); defaults are spec Table 1."""
+    """Model choice and the dimensionless groups of (46)-(50); defaults are docs/incline.md §2.2 (Table 1)."""
 
     model: ModelName = key(
         "first_order", "turbulence closure: laminar (T = 0), zero_order (T only), first_order (T and e, k-epsilon)")
@@ -42,7 +42,7 @@ class Physics(Strict):
     S_1: float = key(0.0, "internal-friction group of (46) (0: off)", "1", "S₁", ge=0)
     S_2: float = key(0.01, "internal-friction group of (47); must be >= 0 for (47) to stay well posed", "1", "S₂", ge=0)
     kappa: float = key(1.0, "first-order branch constant, e' = kappa T' (project choice)", "1", "κ", gt=0)
-    G_x: float = key(200.0, "gravity number along the plane (project choice, spec 3.3)", "1", "G_x", ge=0)
+    G_x: float = key(200.0, "gravity number along the plane (project choice, docs/incline.md §3.5)", "1", "G_x", ge=0)
     G_y: float = key(0.004, "gravity number across the plane (project choice, G_y = 0.4 chi)", "1", "G_y", ge=0)
     delta: float = key(1e-4, "regularisation of sgn(u') in the S_1 friction term", "1", "δ", gt=0)
 

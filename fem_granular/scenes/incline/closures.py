@@ -1,4 +1,4 @@
-"""Closures of Fang's dense-flow model on the inclined moving plane, dimensionless (spec section 3).
+"""Closures of Fang's dense-flow model on the inclined moving plane, dimensionless (docs/incline.md §3).
 
 Glossary (paper symbol -> name here -> meaning):
 
@@ -6,7 +6,7 @@ Glossary (paper symbol -> name here -> meaning):
     u        u            velocity along the plane over the belt speed V0 (positive with the belt)
     nu       nu = nu_m n  solid volume fraction; ``n`` = nu / nu_m is the unknown
     1 - nu   porosity
-    T        T            turbulent coldness theta^T / theta^M (coldness convention, spec 2.3)
+    T        T            turbulent coldness theta^T / theta^M (coldness convention, docs/incline.md §3.4)
     e        e            dimensionless turbulent dissipation eps-bar (first-order model)
     k        tke          dimensionless turbulent kinetic energy (n - 1)^2
     sigma    sigma        belt slip ratio V_s / V0; u(0) = sigma
@@ -18,7 +18,7 @@ Glossary (paper symbol -> name here -> meaning):
     S_1, S_2 S_1, S_2     internal-friction groups in (46) and (47)
     xi       xi           zero-order dissipation coefficient, dissipation = xi T'^2
     kappa    kappa        first-order branch constant, e' = kappa T'
-    G_x, G_y G_x, G_y     gravity numbers along and across the plane (project choice, spec 3.3)
+    G_x, G_y G_x, G_y     gravity numbers along and across the plane (project choice, docs/incline.md §3.5)
 
 Every function is pure and written with arithmetic only, so it takes UFL expressions (inside the
 forms) and NumPy arrays (the solve_bvp peer, unit tests) alike. ``p`` is any object with the

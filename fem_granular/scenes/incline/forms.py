@@ -1,4 +1,4 @@
-"""Residuals of the incline system (spec 3.2) and its weak form (spec 4), assembled from the closures.
+"""Residuals of the incline system (docs/incline.md §3.2) and its weak form (§4), assembled from the closures.
 
 Strong form, zero at the exact solution, on 0 <= y <= 1:
 
@@ -10,7 +10,7 @@ Strong form, zero at the exact solution, on 0 <= y <= 1:
 Weak form: Galerkin for the second-order equations (46) and (48)/(49), whose natural boundary
 terms give u'(1) = 0 and T'(1) = 0; least squares for the first-order equations (47) and (44'),
 which need only their plane condition and converge two orders faster than Galerkin here
-(spec 7). ``sources`` adds manufactured right-hand sides (the strong residuals of an exact
+(docs/incline.md §4.3). ``sources`` adds manufactured right-hand sides (the strong residuals of an exact
 solution), so the same code is what the MMS tests measure.
 """
 
@@ -71,7 +71,7 @@ def weak_form(model, f, v, p, n_scale, dx, sources=None):
 
 
 def plane_slope_T(model, f, p, y, dx):
-    """T'(0) from the T equation's boundary flux (order 2p, spec 7), not the pointwise derivative:
+    """T'(0) from the T equation's boundary flux (order 2p, docs/incline.md §4.5), not the pointwise derivative:
     with v = 1 - y, the weak T equation gives T'(0) = int T' - int (P - D)(1 - y)."""
     return (f.T.dx(0) - source_T(model, f, p) * (1 - y)) * dx
 

@@ -17,11 +17,6 @@ from fem_granular.scenes.incline.case import plane_components
 from fem_granular.scenes.incline.forms import FIELDS, Fields, plane_slope_T, surface_slope_T, weak_form
 from fem_granular.solve import NonlinearSolver
 
-def parameter_values(physics, **overrides):
-    """Plain floats of every parameter the closures use, from a validated ``Physics`` block."""
-    return vars(physics.parameters(**overrides))
-
-
 def interval_mesh(cells, comm=MPI.COMM_WORLD):
     return mesh.create_interval(comm, cells, [0.0, 1.0])
 
@@ -29,10 +24,13 @@ def interval_mesh(cells, comm=MPI.COMM_WORLD):
 class InclineProblem:
     """One model of the incline system on one mesh: its unknown ``w``, forms and SNES solver.
 
-    ``sources`` (optional, name -> callable(p, y) returning UFL) are manufactured forcings.
+    ``params``: the case's parameter set (``Physics.parameters()``, floats with the derived sin and cos of
+    theta); the forms see it as ``self.p``, the same names as fem.Constant. ``sources`` (optional, name ->
+    callable(p, y) returning UFL) are manufactured forcings.
     """
 
-    def __init__(self, msh, model, values, degree=2, petsc_options=None, sources=None, exact_plane=None):
+    def __init__(self, msh, model, params, degree=2, petsc_options=None, sources=None, exact_plane=None):
+        values = vars(params)
         self.mesh = msh
         self.model = model
         self.names = FIELDS[model]
@@ -50,8 +48,7 @@ class InclineProblem:
         self.dx = ufl.Measure("dx", domain=msh, metadata={"quadrature_degree": 3 * degree + 2})
 
         # |G_n| at the plane with T = 0; fixed at set-up (it only scales a block).
-        p0 = SimpleNamespace(**values)
-        self.n_scale = abs(float(c.normal_stress_slope(c.n_b(p0), 0.0, p0)))
+        self.n_scale = abs(float(c.normal_stress_slope(c.n_b(params), 0.0, params)))
         forcing = {k: f(self.p, self.y) for k, f in (sources or {}).items()}
         F = weak_form(model, self.fields, test_fields, self.p, self.n_scale, self.dx, forcing)
 
@@ -76,14 +73,17 @@ class InclineProblem:
         return self._plane_constants
 
     def refresh_plane_values(self):
-        p = self.values()
-        ns = SimpleNamespace(**p)
-        plane = c.plane_conditions(ns)
+        plane = c.plane_conditions(self.parameters())
         for name, const in getattr(self, "_plane_constants", {}).items():
             const.value = plane[name]
 
     def values(self):
+        """The current parameters as a dict of floats."""
         return {k: float(v.value) for k, v in vars(self.p).items()}
+
+    def parameters(self):
+        """The current parameter set as floats (the shape ``params`` came in)."""
+        return SimpleNamespace(**self.values())
 
     def set(self, **values):
         """Change parameters (Constants, no recompilation); theta_deg brings its sin and cos along."""

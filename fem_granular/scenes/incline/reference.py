@@ -1,11 +1,11 @@
-"""Independent peer solver of the incline BVP (spec sections 3, 5 and 6), without FEniCS.
+"""Independent peer solver of the incline BVP (docs/incline.md §3, §6.1), without FEniCS.
 
 Two references for the dimensionless 1D problem on y in [0, 1]:
 
 * :func:`solve_reference`: ``scipy.integrate.solve_bvp`` on the first-order system y' = f(y) with state
   (u, tau, n[, T, T'[, e]]), where tau is the bracket of (46) (:func:`closures.shear_stress`). It serves
   as the CI cross-check of the FEM code and as the "peer" of the work-precision benchmark.
-* :func:`laminar_quadrature`: the exact laminar limit of spec section 5 (T = 0, S_1 = 0) by
+* :func:`laminar_quadrature`: the exact laminar limit of docs/incline.md §3.7 (T = 0, S_1 = 0) by
   high-accuracy IVP quadrature.
 
 All physics comes from :mod:`fem_granular.scenes.incline.closures`; this module only arranges the
@@ -56,7 +56,7 @@ _COMPLEX_STEP = 1e-30
 
 
 def default_parameters(**overrides: float) -> types.SimpleNamespace:
-    """Parameters ``p`` for the closures: the case schema's defaults (spec Table 1) with overrides.
+    """Parameters ``p`` for the closures: the case schema's defaults (docs/incline.md §2.2) with overrides.
 
     Any key of the incline ``physics`` block but ``model`` may be given; ``theta_deg`` sets
     ``sin_theta`` and ``cos_theta``. Unknown keys raise TypeError.
@@ -373,7 +373,7 @@ def solve_figure_sweeps(p=None, tol: float = 1e-8, continuation: bool = True, **
 
 
 # --------------------------------------------------------------------------------------------------
-# exact laminar limit (spec section 5)
+# exact laminar limit (docs/incline.md §3.7)
 
 
 @dataclass
@@ -401,7 +401,7 @@ class LaminarQuadrature:
 
 
 def laminar_quadrature(p, rtol: float = 1e-12) -> LaminarQuadrature:
-    """Exact laminar solution (T = 0) of spec section 5 for S_1 = 0, by DOP853 IVPs with dense output.
+    """Exact laminar solution (T = 0) of docs/incline.md §3.7 for S_1 = 0, by DOP853 IVPs with dense output.
 
     n: n' = gravity_y(n) / normal_stress_slope(n, 0), n(0) = n_b (the differentiated (47)).
     tau = -int_y^1 gravity_x(n) ds, integrated backward from tau(1) = 0 so that it keeps its relative

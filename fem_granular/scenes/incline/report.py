@@ -1,7 +1,5 @@
 """Outputs of an incline run: profiles CSV, XDMF fields, the paper-style PNG, summary scalars."""
 
-from types import SimpleNamespace
-
 from fem_granular.output.fields import FieldWriter
 from fem_granular.output.plots import COLOURS, profile_panels
 from fem_granular.scenes.incline import closures as c
@@ -91,11 +89,10 @@ def write_outputs(case, family, run_dir, solve_wall):
     summary["solve_wall_s"] = solve_wall
     if vary:
         summary["figure"] = {"vary": vary, "headline": {vary: head["value"]}, "points": points}
-    summary["plane_conditions"] = {k: float(v) for k, v in _plane(head["solution"].values).items()}
+    summary["plane_conditions"] = {k: float(v) for k, v in _plane(head["solution"].p).items()}
     return summary
 
 
-def _plane(values):
-    p = SimpleNamespace(**values)
+def _plane(p):
     plane = c.plane_conditions(p)
     return {"T_0": plane["T"], "e_0": plane["e"], "n_b": plane["n"]}

@@ -2,7 +2,6 @@
 
 import logging
 import time
-from types import SimpleNamespace
 
 import numpy as np
 from dolfinx import fem
@@ -11,7 +10,7 @@ from mpi4py import MPI
 from fem_granular.errors import AdmissibilityError
 from fem_granular.output.profiles import LineProfile, gather_nodal
 from fem_granular.scenes.incline import closures as c
-from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh, parameter_values
+from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh
 from fem_granular.solve.continuation import march
 
 log = logging.getLogger("fem_granular.incline")
@@ -22,7 +21,7 @@ class InclineSolution:
     def __init__(self, problem):
         self.model = problem.model
         self.values = problem.values()
-        p = SimpleNamespace(**self.values)
+        self.p = p = problem.parameters()
         nodal = {}
         for (V, dofs), name in zip(problem.subspaces, problem.names):
             f = fem.Function(V)
@@ -64,7 +63,7 @@ class InclineSolution:
 
     def check_admissible(self, label):
         """Raise AdmissibilityError naming the field, where, and the bound (nothing is clipped)."""
-        p = SimpleNamespace(**self.values)
+        p = self.p
         f = self.fields
         checks = [("G_n", self.G_n, lambda v: v < 0, "< 0 (well-posedness of (47))"),
                   ("n", f["n"], lambda v: v < c.n_inf(p), f"< n_inf = {c.n_inf(p):.6g}")]
@@ -93,10 +92,10 @@ def build_problems(case, comm=MPI.COMM_WORLD):
     The laminar problem is always built: its solution is the turbulent models' starting point.
     """
     msh = interval_mesh(case.mesh.cells, comm)
-    values = parameter_values(case.physics)
+    params = case.physics.parameters()
     options = dict(case.solver.petsc_options)
-    laminar = InclineProblem(msh, "laminar", values, case.mesh.degree, options)
-    model = laminar if case.physics.model == "laminar" else InclineProblem(msh, case.physics.model, values,
+    laminar = InclineProblem(msh, "laminar", params, case.mesh.degree, options)
+    model = laminar if case.physics.model == "laminar" else InclineProblem(msh, case.physics.model, params,
                                                                          case.mesh.degree, options)
     return {"mesh": msh, "laminar": laminar, "model": model}
 
@@ -111,13 +110,12 @@ def solve_family(case, problems=None, comm=MPI.COMM_WORLD):
     phys = case.physics
     problems = problems or build_problems(case, comm)
     msh, laminar, model = problems["mesh"], problems["laminar"], problems["model"]
-    values = parameter_values(phys)
+    p0 = phys.parameters()
     for problem in {id(laminar): laminar, id(model): model}.values():
-        problem.set(**values)
+        problem.set(**vars(p0))
     cont = case.continuation
     vary = case.figure.vary if case.figure else None
     points = list(case.figure.values) if case.figure else [None]
-    p0 = SimpleNamespace(**values)
     results = []
     previous = None
     for point in points:
@@ -136,7 +134,7 @@ def solve_family(case, problems=None, comm=MPI.COMM_WORLD):
         if model is not laminar:
             if previous is None:
                 model.set(**({vary: point} if vary else {}))
-                plane = c.plane_conditions(SimpleNamespace(**model.values()))
+                plane = c.plane_conditions(model.parameters())
                 model.set_initial(u=lam.profiles["u"].at, n=lam.profiles["n"].at, T=lambda y: plane["T"] + 0 * y)
                 if phys.model == "first_order":
                     model.set_initial(e=lambda y: plane["e"] + 0 * y)

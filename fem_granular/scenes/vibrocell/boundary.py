@@ -1,4 +1,4 @@
-"""Energy fluxes through the boundaries (spec section 4), outward normal n, q.n the outgoing flux.
+"""Energy fluxes through the boundaries (docs/vibrocell.md §3.7), outward normal n, q.n the outgoing flux.
 
 Pure functions of UFL expressions or NumPy arrays (``sqrt`` via ``x ** 0.5``).
 """
@@ -9,7 +9,7 @@ SQRT_2PI = math.sqrt(2 * math.pi)
 
 
 def vibrating_base_input(p, phi, Theta, V, e_b, contact_density="pressure", factor=1.0):
-    """J_in = n_c sqrt(Theta/(2 pi)) [(1 + e_b)(1 + 3 e_b) V^2/2 - (1 - e_b^2) Theta]  (spec 4.1).
+    """J_in = n_c sqrt(Theta/(2 pi)) [(1 + e_b)(1 + 3 e_b) V^2/2 - (1 - e_b^2) Theta]  (docs/vibrocell.md §3.7).
 
     n_c is the contact density: p/Theta (dense, default) or phi (strictly dilute). At e_b = 1 the
     base is a pure source 2 n_c V^2 sqrt(2 Theta/pi); at e_b < 1 a thermostat at

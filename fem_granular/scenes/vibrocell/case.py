@@ -42,13 +42,13 @@ class Base(Strict):
     """The vibrating base, y = 0."""
 
     type: Literal["vibrating", "seed_literal", "thermal", "adiabatic"] = key(
-        "vibrating", "vibrating: kinetic-theory flux J_in of a base with rms velocity V* (spec 4.1); "
+        "vibrating", "vibrating: kinetic-theory flux J_in of a base with rms velocity V* (docs/vibrocell.md §3.7); "
         "seed_literal: the seed's Eq. 11 (no V*, zero input at e_base = 1); thermal: Theta(0) = Theta_base; "
         "adiabatic: no flux")
     V_star: float = key(3.0, "rms base velocity", "sqrt(g d)", "V*", ge=0)
     e_base: float = key(1.0, "grain-base coefficient of restitution", "1", "e_b", gt=0, le=1)
     input_factor: float = key(
-        1.0, "calibration prefactor on J_in (the seed's effective energy input is unknown, spec 6.4)", "1", gt=0)
+        1.0, "calibration prefactor on J_in (the seed's energy input is unknown; docs/vibrocell.md §6.7)", "1", gt=0)
     contact_density: Literal["pressure", "dilute"] = key(
         "pressure", "density of grains hitting the base: pressure = p/Theta (dense), dilute = phi")
     Theta_base: float = key(10.0, "base temperature for type thermal", "g d", "Θ_b", gt=0)
@@ -79,8 +79,9 @@ class Steady(Strict):
 
     dt0: float = key(0.05, "first pseudo-time step", "sqrt(d/g)", gt=0)
     dt_max: float = key(1e8, "largest pseudo-time step", "sqrt(d/g)", gt=0)
-    tol: float = key(1e-8, "stop when the steady residual norm falls below tol times the grain mass (spec 10: about "
-                     "1e-8 of the base input; tighter tolerances reach the round-off floor of 2D cells)", "1", gt=0)
+    tol: float = key(1e-8, "stop when the steady residual norm falls below tol times the grain mass (about 1e-8 "
+                     "of the base input, docs/vibrocell.md §4.5; tighter tolerances reach the round-off floor of 2D "
+                     "cells)", "1", gt=0)
     max_steps: int = key(2000, "give up after this many pseudo-time steps", "1", ge=1)
     inner_rtol: float = key(1e-9, "relative Newton tolerance of each pseudo-time step (the grain count is "
                             "conserved to about this)", "1", gt=0, lt=1)
@@ -90,10 +91,11 @@ class Numerics(Strict):
     """Which variables the solver iterates on (the equations are the same)."""
 
     density_unknown: Literal["log", "linear"] = key(
-        "log", "log: solve for ln(phi), positive by construction and linear in the dilute top (spec 10); "
+        "log", "log: solve for ln(phi): positive, and linear in the dilute top (docs/vibrocell.md §3.8); "
         "linear: solve for phi itself (can go negative: that run then fails with an admissibility error)")
     temperature_unknown: Literal["log", "linear"] = key(
-        "log", "log: solve for ln(Theta) (spec 10: ~30x fewer Newton iterations than Theta); linear: Theta itself")
+        "log", "log: solve for ln(Theta) (about 30x fewer Newton iterations than Theta, docs/vibrocell.md §3.8); "
+        "linear: Theta itself")
 
 
 class Transient(Strict):
@@ -104,7 +106,8 @@ class Transient(Strict):
     dt_max: float = key(1.0, "largest time step", "sqrt(d/g)", gt=0)
     scheme: Literal["backward_euler", "bdf2"] = key("bdf2", "time scheme")
     adaptive: bool = key(True, "adapt dt from the Newton iteration count")
-    output_every: int = key(10, "write fields every N steps", "1", ge=1)
+    output_every: int = key(10, "log a progress line every N steps (the fields are written at the end)", "1",
+                            ge=1)
 
 
 class Initial(Strict):

@@ -1,6 +1,6 @@
 """An explicit finite-volume time-marching solver of the vibrocell equations: the benchmark's peer.
 
-The same model as ``forms.residual`` (mass, momentum and granular energy, spec section 1; the
+The same model as ``forms.residual`` (mass, momentum and granular energy, docs/vibrocell.md §3.1; the
 closures of ``closures.CLOSURES``; the boundary laws of ``boundary``: vibrating base input J_in,
 side-wall losses D_w, zero-flux lid, no slip everywhere), discretised the way the seed describes
 its own solver: a uniform grid, second-order central differences, forward Euler with an adaptive

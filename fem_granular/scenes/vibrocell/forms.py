@@ -1,4 +1,4 @@
-"""Weak form of the granular-gas hydrodynamics (spec sections 1 and 5), dimension-generic.
+"""Weak form of the granular-gas hydrodynamics (docs/vibrocell.md §3.1 and §4), dimension-generic.
 
 Unknowns: l = ln(phi) (packing fraction, positive by construction; the dilute top becomes
 linear and the mu grad(phi) flux regular: mu_phi grad(phi) = mu_l grad(l)), the velocity u and

@@ -1,28 +1,28 @@
-"""Analytic and semi-analytic references of the vibrated-granular-gas scene (spec section 6).
+"""Analytic and semi-analytic references of the vibrated-granular-gas scene (docs/vibrocell.md §6.1-§6.3).
 
 numpy/scipy only, plus the shared ``closures.brey`` coefficients (which import ufl, never dolfinx);
 this module must not import dolfinx.
 
 Contents
 --------
-* :func:`dilute_column` -- the exact steady 1D dilute vibrated column of spec 6.3 (Brey dilute
-  coefficients, heat flux with the mu term, vibrating base of spec 4.1, q -> 0 at the top). Option
+* :func:`dilute_column` -- the exact steady 1D dilute vibrated column of docs/vibrocell.md §6.3 (Brey dilute
+  coefficients, heat flux with the mu term, vibrating base of docs/vibrocell.md §3.7, q -> 0 at the top). Option
   ``mu_term=False`` gives the JR-like column with mu* = 0 (flat temperature at the top).
 * :func:`dilute_column_ode_rhs`, :func:`dilute_heat_flux`, :func:`dilute_dissipation`,
   :func:`base_energy_flux` -- the same physics written in z, independent of the closed form, for
   checking it (solve_bvp, pointwise residuals).
-* :func:`isothermal_atmosphere` -- the elastic isothermal atmosphere of spec 6.2 (dilute or
+* :func:`isothermal_atmosphere` -- the elastic isothermal atmosphere of docs/vibrocell.md §6.2 (dilute or
   Carnahan-Starling dense).
-* :func:`haff` -- Haff's law of spec 6.1.
+* :func:`haff` -- Haff's law (docs/vibrocell.md §6.1).
 
 Units
 -----
 Everything is dimensionless with d = g = 1. Two equivalent unit systems are in use:
 
-* **Spec 6.3 ("number") units**, grain mass m = 1: number density n (grains per d^3),
+* **"Number" units** (docs/vibrocell.md §6.3), grain mass m = 1: number density n (grains per d^3),
   temperature T = m Theta (so T* = Theta*), pressure p = n T, energy flux q per d^2 in units of
   m (g d)^{3/2}, mass coordinate xi = int_z^inf n dz' (grains per d^2 above z), N_A = xi(0).
-* **FEM units** (spec 1.2), solid density rho_p = 1 per d^3 of solid: solid volume fraction phi,
+* **FEM units** (docs/vibrocell.md §2.1), solid density rho_p = 1 per d^3 of solid: solid volume fraction phi,
   Theta, p* = p/(rho_p g d), heat flux q* = q/(rho_p (g d)^{3/2}), column load
   Phi = int phi dy = sigma(0), where sigma = int_y^inf phi dy' (= p* exactly for the static column).
 
@@ -38,7 +38,7 @@ when passed n_c and J* in FEM units when passed phi_c.
 
 Dilute star coefficients
 ------------------------
-Brey, Dufty, Kim & Santos 1998 (spec 3.2) = Garzo-Dufty 1999 at phi -> 0. They are imported from the
+Brey, Dufty, Kim & Santos 1998 (docs/vibrocell.md §3.6) = Garzo-Dufty 1999 at phi -> 0. They are imported from the
 shared closure module ``fem_granular.scenes.vibrocell.closures.brey`` (so the physics lives in one
 place); that module pulls in ``ufl`` through ``fem_granular.ufl_ops`` but not dolfinx.
 """
@@ -57,7 +57,7 @@ from fem_granular.scenes.vibrocell.closures import brey as _brey
 SOLID_FRACTION_PER_GRAIN = math.pi / 6.0  #: phi / n  (volume of one grain, d = 1)
 
 # --------------------------------------------------------------------------------------------------
-# unit conversions (number units of spec 6.3 <-> FEM units of spec 1.2)
+# unit conversions (number units of docs/vibrocell.md §6.3 <-> FEM units of §2.1)
 
 
 def phi_from_n(n):
@@ -95,12 +95,12 @@ def number_from_fem(value):
 
 
 # --------------------------------------------------------------------------------------------------
-# dilute (Boltzmann) coefficients, spec 3.2
+# dilute (Boltzmann) coefficients, Brey et al. 1998 (docs/vibrocell.md §3.6)
 
 
 @dataclass(frozen=True)
 class DiluteStar:
-    """Dimensionless dilute coefficients at restitution alpha (spec 3.2)."""
+    """Dimensionless dilute coefficients at restitution alpha (docs/vibrocell.md §3.6)."""
 
     alpha: float
     c_star: float
@@ -139,7 +139,7 @@ def dissipation_prefactor(zeta_star: float) -> float:
 
 
 def base_energy_flux(n_c, T, V, e_b=1.0):
-    """Energy input of the vibrating base, spec 4.1 (upward flux, > 0 into the gas).
+    """Energy input of the vibrating base, docs/vibrocell.md §3.7 (upward flux, > 0 into the gas).
 
     J_in = n_c sqrt(T/(2 pi m)) [ (1+e_b)(1+3 e_b) m V^2/2 - (1-e_b^2) T ]   (m = 1).
 
@@ -155,7 +155,7 @@ def base_energy_flux(n_c, T, V, e_b=1.0):
 
 
 def dilute_heat_flux(T, dTdz, n, dndz, kappa_star, mu_star):
-    """q = -kappa0 kappa* dT/dz - (T/n) kappa0 mu* dn/dz, kappa0 = K sqrt(T) (spec 3.1, number units)."""
+    """q = -kappa0 kappa* dT/dz - (T/n) kappa0 mu* dn/dz, kappa0 = K sqrt(T) (docs/vibrocell.md §3.5, number units)."""
     k0 = K_COND * np.sqrt(T)
     return -k0 * kappa_star * dTdz - (T / n) * k0 * mu_star * dndz
 
@@ -183,7 +183,7 @@ def dilute_column_ode_rhs(z, y, kappa_star, mu_star, zeta_star):
 
 
 # --------------------------------------------------------------------------------------------------
-# the exact dilute column, spec 6.3
+# the exact dilute column, docs/vibrocell.md §6.3
 
 _LN2 = math.log(2.0)
 _X_SERIES = 1e-8  # below this argument, ln I_nu(x) by its two-term series (error < 1e-17)
@@ -219,7 +219,7 @@ def _log1p_over(a, v):
 
 @dataclass
 class DiluteColumn:
-    """The exact steady dilute column (spec 6.3); number units, d = m = g = 1.
+    """The exact steady dilute column (docs/vibrocell.md §6.3); number units, d = m = g = 1.
 
     Closed form in the mass coordinate xi (grains per d^2 above the point, p = xi exactly):
 
@@ -483,10 +483,10 @@ def dilute_column(
     mu_star: float | None = None,
     zeta_star: float | None = None,
 ) -> DiluteColumn:
-    """The exact 1D dilute vibrated column of spec 6.3 (number units, d = m = g = 1).
+    """The exact 1D dilute vibrated column of docs/vibrocell.md §6.3 (number units, d = m = g = 1).
 
     alpha: grain restitution; N_A: grains per d^2 of base (FEM load Phi = pi N_A/6); V: rms base
-    velocity; e_b: base restitution (spec 4.1). ``mu_term=False`` sets mu* = 0 (JR-like: no thermal
+    velocity; e_b: base restitution (docs/vibrocell.md §3.7). ``mu_term=False`` sets mu* = 0 (JR-like: no thermal
     inversion, flat T at the top). The star coefficients default to the Brey dilute values at alpha
     (:func:`dilute_star`) and can be overridden individually.
     """
@@ -517,10 +517,10 @@ def near_elastic_isothermal_T(alpha: float, N_A: float, V: float) -> float:
 
 
 # --------------------------------------------------------------------------------------------------
-# elastic isothermal atmosphere, spec 6.2 (FEM units: phi, Theta, p* = phi Theta Z)
+# elastic isothermal atmosphere, docs/vibrocell.md §6.2 (FEM units: phi, Theta, p* = phi Theta Z)
 
 
-PHI_FREEZE = 0.49  #: end of the Carnahan-Starling branch of g0 (spec 2)
+PHI_FREEZE = 0.49  #: end of the Carnahan-Starling branch of g0 (docs/vibrocell.md §3.2)
 
 
 def cs_compressibility(phi):
@@ -530,7 +530,7 @@ def cs_compressibility(phi):
 
 
 def cs_atmosphere_integrand(s):
-    """(1 + 4s + 4s^2 - 4s^3 + s^4)/(s (1-s)^4) = d(s Z)/ds / s (spec 6.2)."""
+    """(1 + 4s + 4s^2 - 4s^3 + s^4)/(s (1-s)^4) = d(s Z)/ds / s (docs/vibrocell.md §6.2)."""
     s = np.asarray(s, dtype=float)
     return (1.0 + 4.0 * s + 4.0 * s**2 - 4.0 * s**3 + s**4) / (s * (1.0 - s) ** 4)
 
@@ -604,7 +604,7 @@ class IsothermalAtmosphere:
         lo = brentq(lambda s: T * pz(s) - Phi, 0.0, 1.0 - 1e-12, xtol=1e-300, rtol=1e-15, maxiter=500)
         if lo >= PHI_FREEZE or excess(PHI_FREEZE) < 0:
             raise ValueError(
-                f"phi0 would reach {PHI_FREEZE}: beyond the Carnahan-Starling branch of g0 (spec 2)"
+                f"phi0 would reach {PHI_FREEZE}: beyond the Carnahan-Starling branch of g0 (docs/vibrocell.md §3.2)"
             )
         if math.isinf(H) or excess(lo) >= 0:
             self.phi0 = lo
@@ -644,7 +644,7 @@ class IsothermalAtmosphere:
 
 
 def isothermal_atmosphere(Theta0: float, Phi: float, H: float = math.inf, dense: bool = True) -> IsothermalAtmosphere:
-    """Elastic (e = 1) isothermal atmosphere at Theta = Theta0 with load Phi = int_0^H phi dy (spec 6.2).
+    """Elastic (e = 1) isothermal atmosphere at Theta = Theta0 with load Phi = int_0^H phi dy (docs/vibrocell.md §6.2).
 
     FEM units (phi, Theta, rho_p = 1). H may be ``math.inf``. Returns an object with phi0, phi_H and
     callables phi(y), pressure(y), y_of_phi(phi); accurate to ~1e-13 relative.
@@ -653,14 +653,14 @@ def isothermal_atmosphere(Theta0: float, Phi: float, H: float = math.inf, dense:
 
 
 # --------------------------------------------------------------------------------------------------
-# Haff's law, spec 6.1
+# Haff's law (Haff 1983), docs/vibrocell.md §6.1
 
 
 @dataclass(frozen=True)
 class HaffLaw:
     """Homogeneous cooling: dTheta/dt = -zeta(Theta) Theta, zeta(Theta) = zeta0 sqrt(Theta/Theta0).
 
-    Solution Theta(t) = Theta0/(1 + t/t0)^2, t0 = 2/zeta0 (spec 6.1).
+    Solution Theta(t) = Theta0/(1 + t/t0)^2, t0 = 2/zeta0 (docs/vibrocell.md §6.1).
     """
 
     Theta0: float

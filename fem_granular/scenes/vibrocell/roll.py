@@ -1,4 +1,4 @@
-"""The convection roll (spec section 7): mass streamfunction, roll centre, angular velocity.
+"""The convection roll (docs/vibrocell.md §3.10): mass streamfunction, roll centre, angular velocity.
 
 phi u = (d_y Psi, -d_x Psi), Psi = 0 on the boundary, so -div(phi^-1 grad Psi) = curl u. The roll
 centre is the extremum of Psi; omega is the mass-weighted rigid-rotation fit over the roll,

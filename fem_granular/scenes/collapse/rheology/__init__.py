@@ -1,6 +1,6 @@
-"""The regularised mu(I) rheology (spec section 3.1): pure functions of UFL expressions or NumPy arrays.
+"""The regularised mu(I) rheology (docs/collapse.md §3.1-3.4): pure functions of UFL expressions or NumPy arrays.
 
-Dimensionless throughout (spec 3.5): lengths in r0, velocities in sqrt(g r0), pressure in
+Dimensionless throughout (docs/collapse.md §1.2): lengths in r0, velocities in sqrt(g r0), pressure in
 rho_b g r0 with the bulk density rho_b = phi rho_s, viscosity in rho_b sqrt(g r0^3).
 
 Glossary (symbol -> meaning):
@@ -71,7 +71,7 @@ def ill_posedness(I, mu_s, mu_2, I_0, mu_inf=0.0):
 
 
 def well_posed_range(mu_s, mu_2, I_0, mu_inf=0.0, lo=1e-9, hi=1e3, samples=4000):
-    """(I_1N, I_2N): the roots of C(I) on a log scan refined by bisection (spec 2.1); None if never well posed."""
+    """(I_1N, I_2N): the roots of C(I) by log scan + bisection (docs/collapse.md §3.3); None if never well posed."""
     I = np.logspace(np.log10(lo), np.log10(hi), samples)
     C = ill_posedness(I, mu_s, mu_2, I_0, mu_inf)
     negative = np.flatnonzero(C < 0)
@@ -127,7 +127,7 @@ def viscosity_floor(rate, p):
 
 
 def viscosity(gamma_dot_sq, pressure, p):
-    """Regularised granular viscosity eta(|gamma_dot|^2, p) (spec 3.1: R1 + p floor + smooth cap + floor).
+    """Regularised granular viscosity eta(|gamma_dot|^2, p) (docs/collapse.md §3.4: R1 + p floor + cap + floor).
 
     The law's eta = mu(I_delta) p_+ / g_delta with g_delta = sqrt(|gamma_dot|^2 + delta^2) (``LAWS[p.law]``;
     Jop's is split so only its yield part needs regularising), then the smooth cap and the floor.
@@ -149,7 +149,7 @@ def viscosity(gamma_dot_sq, pressure, p):
 
 
 def bagnold(z, h, theta, mu_s, mu_2, I_0, d_star, phi):
-    """Steady uniform layer on an incline (spec 4, T1, the corrected formula), dimensionless.
+    """Steady uniform layer on an incline (docs/collapse.md §6.1, T1), dimensionless.
 
     I_theta = I_0 (tan theta - mu_s)/(mu_2 - tan theta);
     u(z) = (2/3) (I_theta/d*) sqrt(phi cos theta) [h^{3/2} - (h - z)^{3/2}];  p = cos theta (h - z).
@@ -189,7 +189,7 @@ def shear_rate_at_stress(tau, pressure, p, iterations=200):
 
 def vertical_pipe(r, geometry, pressure, p, radius=1.0, panels=4000, order=8):
     """Fully developed flow down a vertical pipe (axisymmetric) or channel (planar) of half-width ``radius``
-    (spec 4, T2), dimensionless, at a uniform pressure and no mean pressure gradient.
+    (docs/collapse.md §6.1, T2), dimensionless, at a uniform pressure and no mean pressure gradient.
 
     Gravity is carried by the wall shear: d(w tau)/dr = w, w = r or 1, so tau_rz = r/2 (pipe) or r
     (channel); |gamma_dot|(r) inverts tau = eta(gamma_dot^2, P) gamma_dot for the regularised law ``p``,

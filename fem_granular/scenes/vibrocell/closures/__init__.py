@@ -1,6 +1,6 @@
-"""Granular-gas closures of the vibrocell scene, by name (spec vibro_cell.md sections 1-3).
+"""Granular-gas closures of the vibrocell scene, by name (docs/vibrocell.md §2-§3.6).
 
-Units (spec 1.2): lengths over the grain diameter d, velocities over sqrt(g d), so the solid density
+Units (docs/vibrocell.md §2.1): lengths over the grain diameter d, velocities over sqrt(g d), so the solid density
 rho_p = 1, the grain mass m = pi/6, the bulk density rho = phi and the number density n = 6 phi/pi.
 Theta is the granular temperature per unit mass, <C^2>/3, over g d (GD's T = m Theta). Then
 
@@ -10,7 +10,7 @@ Theta is the granular temperature per unit mass, <C^2>/3, over g d (GD's T = m T
     Gamma                 over rho_p g^(3/2) d^(1/2)  (energy dissipated per unit volume and time)
     zeta                  over sqrt(g/d)              (cooling rate, Gamma = (3/2) phi Theta zeta)
 
-Numbers quoted "with m = d = 1" (spec 3.3: eta = 0.366095 at phi = 0.2) are these times 6/pi.
+Numbers quoted "with m = d = 1" (docs/vibrocell.md §3.4: eta = 0.366095 at phi = 0.2) are these times 6/pi.
 
 Every closure in ``CLOSURES`` exposes the same functions of (phi, Theta, e), each a UFL expression
 when any argument is one (``dolfinx.fem.Function``, ``fem.Constant``), else NumPy:
@@ -25,9 +25,9 @@ when any argument is one (``dolfinx.fem.Function``, ``fem.Constant``), else NumP
     cooling_rate      zeta = Gamma / ((3/2) phi Theta)  (GD: (96/(5 sqrt(pi))) zeta* phi sqrt(Theta);
                                  JR: (8/sqrt(pi))(1 - e^2) phi g0 sqrt(Theta))
 
-Closures: ``jenkins_richman`` (near elastic, spec 3.3), ``garzo_dufty`` (dense inelastic Enskog, 3.1),
-``brey`` (B1: dilute eta, kappa, mu; Eq. 4 pressure and dissipation with g0; 3.4) and
-``jenkins_richman_mu`` (B2: JR plus Brey's mu_l; 3.4). g0 is ``rdf.g0`` with its smooth cap below
+Closures (docs/vibrocell.md §3.4-§3.6): ``jenkins_richman`` (near elastic), ``garzo_dufty`` (dense inelastic
+Enskog), ``brey`` (B1: dilute eta, kappa, mu; Eq. 4 pressure and dissipation with g0) and
+``jenkins_richman_mu`` (B2: JR plus Brey's mu_l). g0 is ``rdf.g0`` with its smooth cap below
 phi_c = 0.64 (see ``rdf``). The coefficients are not clipped otherwise: keep Theta > 0 (ln Theta
 unknowns) and phi > 0.
 
@@ -76,20 +76,22 @@ def _from_module(name, summary, module):
 
 
 JENKINS_RICHMAN = _from_module(
-    "jenkins_richman", "Jenkins-Richman 1985 near elastic (spec 3.3), no mu term", jenkins_richman)
+    "jenkins_richman", "Jenkins-Richman 1985 near elastic (docs/vibrocell.md §3.4), no mu term", jenkins_richman)
 GARZO_DUFTY = _from_module(
-    "garzo_dufty", "Garzo-Dufty 1999 dense Enskog, first Sonine (spec 3.1)", garzo_dufty)
+    "garzo_dufty", "Garzo-Dufty 1999 dense Enskog, first Sonine (docs/vibrocell.md §3.5)", garzo_dufty)
 BREY = _from_module(
-    "brey", "B1: Brey et al. 1998 dilute eta, kappa, mu; Eq. 4 pressure, dissipation with g0 (spec 3.4)", brey)
+    "brey", "B1: Brey et al. 1998 dilute eta, kappa, mu; Eq. 4 pressure, dissipation with g0 (docs/vibrocell.md §3.6)",
+    brey)
 JENKINS_RICHMAN_MU = replace(
     JENKINS_RICHMAN, name="jenkins_richman_mu",
-    summary="B2: Jenkins-Richman plus Brey's mu term (spec 3.4; the seed's 'near elastic with modification')",
+    summary="B2: Jenkins-Richman plus Brey's mu term (the seed's 'near elastic with modification'; "
+            "docs/vibrocell.md §3.6)",
     mu_coefficient=brey.mu_coefficient)
 
 BOLTZMANN = replace(
     BREY, name="boltzmann",
     summary="Brey et al. 1998 in the strict dilute (Boltzmann) limit: p = phi Theta, no g0 anywhere; the model "
-            "of the exact vibrated column (spec 6.3)",
+            "of the exact vibrated column (docs/vibrocell.md §6.3)",
     pressure=brey.boltzmann_pressure, dissipation=brey.boltzmann_dissipation, cooling_rate=brey.boltzmann_cooling_rate)
 
 CLOSURES = {closure.name: closure for closure in (JENKINS_RICHMAN, GARZO_DUFTY, BREY, JENKINS_RICHMAN_MU, BOLTZMANN)}

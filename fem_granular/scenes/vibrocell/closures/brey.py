@@ -1,4 +1,4 @@
-"""Brey, Dufty, Kim & Santos 1998 (PRE 58, 4638): dilute inelastic Boltzmann gas, spec 3.2 and 3.4.
+"""Brey, Dufty, Kim & Santos 1998 (PRE 58, 4638): dilute inelastic Boltzmann gas, docs/vibrocell.md §3.6.
 
 The reduced coefficients are Garzo-Dufty's at phi -> 0 (chi = 1, p* = 1), functions of alpha only:
 
@@ -8,7 +8,7 @@ The reduced coefficients are Garzo-Dufty's at phi -> 0 (chi = 1, p* = 1), functi
                                              nu_kappa* = ((1 + a)/3)[1 + (33/16)(1 - a) + (19 - 3a)c*/1024]
     mu*    = 2 (zeta* kappa* + c*/3) / (2 nu_kappa* - 3 zeta*)
 
-with c* = ``garzo_dufty.c_star``. The seed's third closure, both variants (spec 3.4):
+with c* = ``garzo_dufty.c_star``. The seed's third closure, both variants (docs/vibrocell.md §3.6):
 
 * B1, "brey" (the functions below): eta, kappa, mu_l dilute (no chi, no collisional transfer), so
   eta = eta0 eta*(e) sqrt(Theta) does not depend on phi, and lambda_b = 0 (it is purely

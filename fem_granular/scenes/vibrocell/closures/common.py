@@ -1,6 +1,6 @@
 """What every closure shares: the seed's pressure (Eq. 4) and the kinetic-theory reference scales.
 
-Units (spec 1.2): d = g = rho_p = 1, so the grain mass is m = pi/6, the number density n = 6 phi/pi,
+Units (docs/vibrocell.md §2.1): d = g = rho_p = 1, so the grain mass is m = pi/6, the number density n = 6 phi/pi,
 the bulk density rho = phi and T = m Theta. In these units Garzo-Dufty's reference scales are
 
     eta0   = (5/(16 d^2)) sqrt(m T/pi)          = ETA0 sqrt(Theta),    ETA0   = 5 sqrt(pi)/96

@@ -1,4 +1,4 @@
-"""Garzo & Dufty 1999 (PRE 59, 5895): dense Enskog gas, first Sonine approximation (spec 3.1).
+"""Garzo & Dufty 1999 (PRE 59, 5895): dense Enskog gas, first Sonine approximation (docs/vibrocell.md §3.5).
 
 Reduced coefficients, functions of the solid fraction phi and the restitution alpha (= e):
 
@@ -119,7 +119,7 @@ def mu_star(phi, alpha, chi=None, dchi=None):
 
 
 def zeta_u(phi, alpha, chi=None):
-    """First-order cooling rate zeta_U (zeta = zeta* nu0 + zeta_U div u), spec 3.1; dimensionless.
+    """First-order cooling rate zeta_U (zeta = zeta* nu0 + zeta_U div u), docs/vibrocell.md §3.5; dimensionless.
 
     nu_gamma* = ((1+a)/48) chi [128 - 96a + 15a^2 - 15a^3 + (c*/64)(15a^3 - 15a^2 + 498a - 434)]
     lambda*   = (3/8)[(1-a)(5a^2 + 4a - 1) + (c*/12)(159a + 3a^2 - 19 - 15a^3)](1+a)
@@ -127,7 +127,7 @@ def zeta_u(phi, alpha, chi=None):
                 / [zeta*/2 + nu_gamma* + (5c*/64)(1 + 3c*/64) chi (1 - a^2)]
     zeta_U    = -(1-a)(p* - 1) + (5/32)(1 - a^2)(1 + 3c*/64) chi c_D
 
-    The "-19" (not MFIX's "-19a") follows the spec's reading. Not used by the registry closures; the
+    The "-19" (not MFIX's "-19a") follows docs/vibrocell.md §3.5. Not used by the registry closures; the
     energy equation would gain (3/2) phi Theta zeta_U div(u) in Gamma.
     """
     chi = _chi(phi, chi)

@@ -1,4 +1,4 @@
-"""Jenkins & Richman 1985 near-elastic closure (= Lun et al. 1984 at e -> 1), spec 3.3; mu = 0.
+"""Jenkins & Richman 1985 near-elastic closure (= Lun et al. 1984 at e -> 1), docs/vibrocell.md §3.4; mu = 0.
 
 Dimensional, with G = phi g0 and rho = rho_p phi:
 

@@ -1,12 +1,12 @@
-"""Radial distribution function at contact, g0(phi) (chi in Garzo-Dufty), spec section 2.
+"""Radial distribution function at contact, g0(phi) (chi in Garzo-Dufty), docs/vibrocell.md §3.2.
 
     g0 = (1 - phi/2) / (1 - phi)^3                        phi < phi_f = 0.49   (Carnahan-Starling)
     g0 = g0_CS(phi_f) (phi_c - phi_f) / (phi_c - phi)     phi >= phi_f         (Torquato 1995)
 
 with phi_c = 0.64 (random close packing). g0 is continuous at phi_f by construction; dg0/dphi jumps
-there (29.71 on the CS side, 37.94 on Torquato's); the kink is accepted (spec section 2).
+there (29.71 on the CS side, 37.94 on Torquato's); the kink is accepted (docs/vibrocell.md §3.2).
 
-Cap. Torquato's branch is singular at phi_c, and Newton iterates (and the dense reference, spec 6.4,
+Cap. Torquato's branch is singular at phi_c, and Newton iterates (and the dense reference of docs/vibrocell.md §6.7,
 phi ~ 0.637) get there. So the branch is evaluated at a smoothly capped fraction
 
     phi_eff = phi_cap - w softplus((phi_cap - phi) / w),     softplus(z) = ln(1 + e^z),
@@ -14,7 +14,7 @@ phi ~ 0.637) get there. So the branch is evaluated at a smoothly capped fraction
 a smooth min(phi, phi_cap): phi_eff < phi_cap < phi_c for every phi (= phi_cap in floating point
 once the softplus underflows, phi > phi_cap + 0.037), it increases strictly with phi, and g0 rises
 monotonically to the finite plateau g0_T(phi_cap) = 170.7 for phi >> phi_cap. Defaults
-phi_cap = 0.635 (the clip value suggested in spec section 2) and w = 1e-3: phi - phi_eff =
+phi_cap = 0.635 (the clip value of docs/vibrocell.md §3.2) and w = 1e-3: phi - phi_eff =
 w ln(1 + exp(-(phi_cap - phi)/w)) changes g0 by (phi - phi_eff)/(phi_c - phi) relative: 8e-11 at
 phi = 0.615, 1.5e-8 at 0.62, 3e-6 at 0.625, 7e-4 at 0.63; at phi_f it is zero in double precision
 (e^-145), so g0 stays continuous there. Above ~0.63 the cap is a modelling choice: at phi = 0.637
