@@ -10,3 +10,8 @@ from dolfinx import fem
 def global_scalar(form):
     """The value of the compiled scalar form ``form`` over the whole mesh (collective)."""
     return form.mesh.comm.allreduce(fem.assemble_scalar(form))
+
+
+def global_dofs(space):
+    """The number of unknowns of the function space ``space`` over all ranks (blocks counted)."""
+    return space.dofmap.index_map.size_global * space.dofmap.index_map_bs

@@ -86,6 +86,7 @@ def test_collapse_estimate_within_a_factor_of_the_gmsh_mesh(name, overrides):
     import basix.ufl
     from dolfinx import fem
 
+    from fem_granular.scalars import global_dofs
     from fem_granular.scenes.collapse.mesh import collapse_mesh
     from fem_granular.scenes.collapse.size import mesh_sizes
 
@@ -96,7 +97,7 @@ def test_collapse_estimate_within_a_factor_of_the_gmsh_mesh(name, overrides):
     P2 = basix.ufl.element("Lagrange", msh.basix_cell(), 2, shape=(2,))
     P1 = basix.ufl.element("Lagrange", msh.basix_cell(), 1)
     W = fem.functionspace(msh, basix.ufl.mixed_element([P2, P1]))  # CollapseProblem.W
-    dofs = W.dofmap.index_map.size_global * W.dofmap.index_map_bs
+    dofs = global_dofs(W)
     assert _within(size["cells"], cells, 1.5), (size["cells"], cells)
     assert _within(size["dofs"], dofs, 1.5), (size["dofs"], dofs)
     assert _within(size["dofs"], dofs, 1.1), "the fit was within 3 %: something in the mesh changed"

@@ -56,12 +56,17 @@ def unregister(name):
     SCENES.pop(name)
 
 
+def lookup(table, name, what):
+    """table[name] of a registry, or a KeyError naming ``what`` was asked for and the known names."""
+    try:
+        return table[name]
+    except KeyError:
+        raise KeyError(f"unknown {what} {name!r}; known: {', '.join(table)}") from None
+
+
 def get(name):
     """SCENES[name], or a KeyError listing the known names."""
-    try:
-        return SCENES[name]
-    except KeyError:
-        raise KeyError(f"unknown scene {name!r}; known: {', '.join(SCENES)}") from None
+    return lookup(SCENES, name, "scene")
 
 
 def with_bench():

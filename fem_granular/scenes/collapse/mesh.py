@@ -42,8 +42,8 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
         gmsh.model.addPhysicalGroup(1, curves, tag)
     gmsh.model.addPhysicalGroup(2, [surface], 1)
 
-    h_far = max(h_far or h_coarse, h_coarse)
-    transition = 3 * h_coarse
+    from fem_granular.scenes.collapse.size import size_boxes
+
     fields = []
 
     def box(x_max, y_max, inside, outside, thickness):
@@ -55,14 +55,8 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
         gmsh.model.mesh.field.setNumber(f, "Thickness", thickness)
         fields.append(f)
 
-    regions = ((min(1.0 + 0.15, width), min(column_height + 0.15, height), h_column or h_fine),
-               (width, band, h_fine))
-    for x_max, y_max, size in regions:
-        # size to h_coarse over the transition layer, continued at that slope up to h_far
-        grading = transition * (h_far - size) / (h_coarse - size) if size < h_coarse else transition
-        box(x_max, y_max, size, h_far, grading)
-        if h_far > h_coarse:  # h_coarse throughout the reach, then the slow growth to h_far
-            box(x_max + transition, y_max + transition, h_coarse, h_far, far_distance)
+    for region in size_boxes(width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance):
+        box(*region)
     smallest = gmsh.model.mesh.field.add("Min")
     gmsh.model.mesh.field.setNumbers(smallest, "FieldsList", fields)
     gmsh.model.mesh.field.setAsBackgroundMesh(smallest)

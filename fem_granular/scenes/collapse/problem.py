@@ -15,7 +15,7 @@ from dolfinx import fem, geometry
 from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
-from fem_granular.scalars import global_scalar
+from fem_granular.scalars import global_dofs, global_scalar
 from fem_granular.scenes.collapse import forms
 from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.interface import make_interface
@@ -172,8 +172,7 @@ class CollapseProblem:
 
     @property
     def dofs(self):
-        im = self.W.dofmap.index_map
-        return im.size_global * self.W.dofmap.index_map_bs
+        return global_dofs(self.W)
 
 
 class Diagnostics:

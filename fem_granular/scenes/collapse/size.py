@@ -47,7 +47,9 @@ def mesh_sizes(case):
 
 
 def size_boxes(width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None, far_distance=1.0):
-    """The Box fields of mesh.build_gmsh_model as (x_max, y_max, v_in, v_out, thickness) tuples."""
+    """The Box fields of mesh.build_gmsh_model as (x_max, y_max, v_in, v_out, thickness) tuples: the column
+    and the bed band, each sized to h_coarse over a transition layer and continued at that slope up to
+    h_far, and with h_far > h_coarse a box at h_coarse over the grains' reach, then the slow growth."""
     h_far = max(h_far or h_coarse, h_coarse)
     transition = 3 * h_coarse
     boxes = []

@@ -11,7 +11,7 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
-from fem_granular.scalars import global_scalar
+from fem_granular.scalars import global_dofs, global_scalar
 from fem_granular.scenes.incline import closures as c
 from fem_granular.scenes.incline.case import plane_components
 from fem_granular.scenes.incline.forms import FIELDS, Fields, plane_slope_T, surface_slope_T, weak_form
@@ -121,5 +121,4 @@ class InclineProblem:
 
     @property
     def dofs(self):
-        im = self.W.dofmap.index_map
-        return im.size_global * self.W.dofmap.index_map_bs
+        return global_dofs(self.W)

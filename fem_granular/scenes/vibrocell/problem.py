@@ -13,7 +13,7 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from fem_granular.case.size import describe_size, lu_bytes
-from fem_granular.scalars import global_scalar
+from fem_granular.scalars import global_dofs, global_scalar
 from fem_granular.scenes.vibrocell.closures import CLOSURES
 from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, TOP, State, physical, residual
 from fem_granular.scenes.vibrocell.size import estimate_size
@@ -194,4 +194,4 @@ class VibrocellProblem:
 
     @property
     def dofs(self):
-        return self.W.dofmap.index_map.size_global * self.W.dofmap.index_map_bs
+        return global_dofs(self.W)

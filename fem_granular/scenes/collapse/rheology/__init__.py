@@ -27,6 +27,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from fem_granular.scenes import lookup
 from fem_granular.ufl_ops import sqrt
 
 from . import barker_gray, jop
@@ -42,10 +43,7 @@ module plus its name in this tuple."""
 
 def get_law(name):
     """LAWS[name], with a message listing the names otherwise."""
-    try:
-        return LAWS[name]
-    except KeyError:
-        raise KeyError(f"unknown friction law {name!r}; known: {', '.join(LAWS)}") from None
+    return lookup(LAWS, name, "friction law")
 
 
 def regularised_inertial_number(gamma_dot_sq, pressure, p):

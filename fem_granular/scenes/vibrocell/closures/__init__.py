@@ -52,6 +52,8 @@ Glossary (paper symbol -> name here -> meaning):
 from dataclasses import dataclass, replace
 from typing import Callable
 
+from fem_granular.scenes import lookup
+
 from . import brey, garzo_dufty, jenkins_richman, rdf  # noqa: F401
 
 
@@ -100,7 +102,4 @@ CLOSURES = {closure.name: closure for closure in (JENKINS_RICHMAN, GARZO_DUFTY, 
 
 def get_closure(name):
     """CLOSURES[name], with a message listing the names otherwise."""
-    try:
-        return CLOSURES[name]
-    except KeyError:
-        raise KeyError(f"unknown closure {name!r}; known: {', '.join(CLOSURES)}") from None
+    return lookup(CLOSURES, name, "closure")
