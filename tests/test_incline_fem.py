@@ -27,7 +27,7 @@ def peer():
 
 
 @pytest.mark.parametrize("key", sorted(TABLE2, key=str))
-def test_spec_table2(fem, key):
+def test_table2(fem, key):
     model, field = key
     sol = fem["zero_order"]["laminar"] if model == "laminar" else fem[model]["solution"]
     n = sol.profiles["n"].at(Y5)
@@ -38,7 +38,7 @@ def test_spec_table2(fem, key):
         assert abs(value - float(text)) <= half_unit(text), (key, text, value)
 
 
-def test_spec_plane_slope(fem):
+def test_plane_slope_of_table2(fem):
     assert abs(fem["zero_order"]["solution"].scalars["dT_plane"] - float(TABLE2_DT0_ZERO_ORDER)) <= half_unit(
         TABLE2_DT0_ZERO_ORDER)
 

@@ -56,7 +56,7 @@ def test_jenkins_richman_is_garzo_dufty_at_e_one():
         np.testing.assert_allclose(getattr(gd, name)(PHIS, Theta, 1.0), 0.0, atol=1e-15)
 
 
-def test_jenkins_richman_spec_numbers_at_phi_02():
+def test_jenkins_richman_numbers_at_phi_02():
     """docs/vibrocell.md §3.4 quotes units rho_p d sqrt(Theta) with m = d = 1 (rho_p = 6/pi): ours times 6/pi."""
     phi, m_units = 0.2, 6 / math.pi
     assert jr.shear_viscosity(phi, 1.0, 1.0) == pytest.approx(0.191687029, rel=1e-8)
@@ -146,7 +146,7 @@ def test_cooling_rate_is_dissipation_over_energy(name):
                                    closure.dissipation(phi, Theta, e) / (1.5 * phi * Theta), rtol=1e-14, atol=1e-300)
 
 
-def test_cooling_rates_of_spec_6_1():
+def test_cooling_rates_of_haffs_law():
     """docs/vibrocell.md §6.1: JR zeta = (8/sqrt pi)(1 - e^2) phi g0 sqrt(Theta); GD zeta = zeta* (96 phi/(5 sqrt pi))
     sqrt(Theta); they differ by GD's (1 + 3c*/32) only, consistent with the Gamma of GD (§3.5) and JR (§3.4)."""
     phi, Theta, e = np.array([0.05, 0.2, 0.4, 0.55]), np.array([1.0, 4.0, 0.25, 9.0]), 0.8

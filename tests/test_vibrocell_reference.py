@@ -50,7 +50,7 @@ def col098():
         (0.80, "-0.025154", "0.149646", "1.092221", "1.186024", "0.271521"),
     ],
 )
-def test_dilute_star_matches_spec_table(alpha, c, zeta, eta, kappa, mu):
+def test_dilute_star_matches_the_printed_table(alpha, c, zeta, eta, kappa, mu):
     """The phi = 0 rows of the table of docs/vibrocell.md §3.5 (GD99 at phi -> 0 = Brey 1998, §3.6)."""
     s = ref.dilute_star(alpha)
     for got, printed in [(s.c_star, c), (s.zeta_star, zeta), (s.eta_star, eta), (s.kappa_star, kappa), (s.mu_star, mu)]:
@@ -77,32 +77,30 @@ def test_unit_conversions():
 # --- docs/vibrocell.md §6.3 reference numbers -----------------------------------------------------
 
 
-def test_spec_numbers_alpha_09(col09):
+def assert_profile_as_printed(c, key):
+    """T and z at the printed fractions xi/xi0 of the column ``key`` = (alpha, N_A), digits as printed."""
+    fr, Ts = PROFILE[key]
+    xi = key[1] * np.array(fr)
+    for got, printed in (*zip(c.T_xi(xi), Ts), *zip(c.z_of_xi(xi), Z_ROUNDED[key])):
+        assert agrees(got, printed), (got, printed)
+
+
+def test_printed_numbers_alpha_09(col09):
     c = col09
     assert agrees(c.T0, "26.05536")
     assert agrees(c.n0, "0.076760")
     assert agrees(c.phi0, "0.040191")
-    fr, Ts = PROFILE[(0.9, 2.0)]
-    xi = 2.0 * np.array(fr)
-    for got, printed in zip(c.T_xi(xi), Ts):
-        assert agrees(got, printed), (got, printed)
-    for got, printed in zip(c.z_of_xi(xi), Z_ROUNDED[(0.9, 2.0)]):
-        assert agrees(got, printed), (got, printed)
+    assert_profile_as_printed(c, (0.9, 2.0))
     assert agrees(c.top_slope, "0.1214")
     assert agrees(c.T_min, "12.436")
     assert agrees(c.z_min, "22.13")
     assert 12.515 < c.z_min < 33.071  # docs/vibrocell.md §6.3: the minimum lies between the first two profile points
 
 
-def test_spec_numbers_alpha_098(col098):
+def test_printed_numbers_alpha_098(col098):
     c = col098
     assert agrees(c.T0, "206.4669")
-    fr, Ts = PROFILE[(0.98, 1.0)]
-    xi = 1.0 * np.array(fr)
-    for got, printed in zip(c.T_xi(xi), Ts):
-        assert agrees(got, printed), (got, printed)
-    for got, printed in zip(c.z_of_xi(xi), Z_ROUNDED[(0.98, 1.0)]):
-        assert agrees(got, printed), (got, printed)
+    assert_profile_as_printed(c, (0.98, 1.0))
     assert agrees(c.top_slope, "0.0208")
     # near-elastic isothermal estimate (docs/vibrocell.md §6.3): 204.79 by the formula, within 1 % of T0
     est = ref.near_elastic_isothermal_T(0.98, 1.0, 3.0)

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fem_granular.scenes.collapse.case import lube_stop_time
+
 # Student's t at 97.5 % for 1-10 degrees of freedom (two-sided 95 %), to 3 decimals
 T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228)
 
@@ -110,7 +112,7 @@ def lab_gate(rows):
               f"drift < {VOLUME_DRIFT:g})")
         stop = r.get("t_front_stop") or r.get("t_stop")
         if stop is not None:
-            duration = stop / (3.0 * math.sqrt(a))
+            duration = stop / lube_stop_time(a)
             inside = DURATION[0] <= duration <= DURATION[1]
             lines.append(f"- not gated: a = {a:g}: the front stops at t = {stop:.2f}, {duration:.2f} x 3 sqrt(h0/g) "
                          f"({'inside' if inside else 'outside'} {DURATION[0]}-{DURATION[1]}; the duration law is "

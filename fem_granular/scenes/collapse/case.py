@@ -20,6 +20,16 @@ def lube_runout(a, geometry="axisymmetric"):
     return 1.24 * a if a <= 1.6 ** 2 / 1.24 ** 2 else 1.6 * math.sqrt(a)
 
 
+def lube_stop_time(a):
+    """t_inf / sqrt(r0/g) = 3 sqrt(h0/g), the time the front stops (Lube et al. 2004, as remembered [M])."""
+    return 3.0 * math.sqrt(a)
+
+
+def default_t_end(a):
+    """The end time when the case gives none: twice (t_inf + 1), so the run arrests well before it."""
+    return 2.0 * (lube_stop_time(a) + 1.0)
+
+
 class Physics(Strict):
     """The column and the grains (defaults: the seed's DEM, Lacaze & Kerswell 2009)."""
 
@@ -262,4 +272,4 @@ class Case(Strict):
         return width, height, min(band, height)
 
     def t_end(self):
-        return self.time.t_end or 2.0 * (3.0 * math.sqrt(self.physics.aspect_ratio) + 1.0)
+        return self.time.t_end or default_t_end(self.physics.aspect_ratio)

@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from fem_granular.errors import AdmissibilityError
-from fem_granular.scenes.collapse.case import lube_runout
+from fem_granular.scenes.collapse.case import default_t_end, lube_runout
 from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.rheology import friction, parameter_values, parameters
 
@@ -127,7 +127,7 @@ class DepthAveraged:
 
     def run(self, t_end=None, arrest_energy=1e-4, arrest_after=0.5, front_thickness=None, max_steps=10 ** 6):
         """March to arrest (or ``t_end``); returns the summary scalars and the final profile."""
-        t_end = t_end or 2.0 * (3.0 * math.sqrt(self.a) + 1.0)
+        t_end = t_end or default_t_end(self.a)
         threshold = (front_thickness or 1.0) * self.d_star
         v0 = self.volume()
         t_stop = None

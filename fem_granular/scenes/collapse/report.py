@@ -9,7 +9,7 @@ from fem_granular.bench.collapse_gate import LUBE_RATIO
 from fem_granular.output.fields import FieldWriter
 from fem_granular.output.plots import COLOURS, plt, save
 from fem_granular.scenes.collapse import depth_averaged, forms
-from fem_granular.scenes.collapse.case import lube_runout
+from fem_granular.scenes.collapse.case import lube_runout, lube_stop_time
 from fem_granular.scenes.collapse.dcm import compare, dcm_deposit
 from fem_granular.scenes.collapse.deposit import front_stop_time, mean_thickness, rim_slope
 from fem_granular.scenes.collapse.regimes import collapse_regimes
@@ -23,7 +23,7 @@ def laws(a, geometry="axisymmetric"):
     if geometry == "axisymmetric":
         out["final_height_lube"] = 0.88 * a ** (1.0 / 6.0)  # h_inf/r0, large-a prefactor [M]
         out["final_height_lajeunesse"] = a if a < 0.74 else 0.74  # truncated cone, then saturation [S]
-        out["t_stop_lube"] = 3.0 * math.sqrt(a)  # t_inf / sqrt(r0/g) = 3 sqrt(h0/g) [M]
+        out["t_stop_lube"] = lube_stop_time(a)
     return out
 
 
