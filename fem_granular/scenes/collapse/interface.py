@@ -18,8 +18,9 @@ class Interface(Protocol):
     def advect(self, dt, speed_max, h_min, context=None):
         """psi^n -> psi^{n+1} with the velocity of the step just accepted."""
 
-    def grain_thickness(self, sampled):
-        """(r, H) on every rank: the grain thickness per r, given psi's own (r, core) profile ``sampled``."""
+    def grain_thickness(self, sample):
+        """(r, H) on every rank: the grain thickness per r; ``sample()`` gives psi's own (r, core) profile
+        (called only by a representation that needs it)."""
 
     def fraction_beyond(self, front, r, smeared, weight):
         """The share of the grains beyond r = ``front`` (psi's smeared thickness profile given)."""

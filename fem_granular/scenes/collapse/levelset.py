@@ -76,8 +76,8 @@ class ConservativeLevelSet:
     def seed_column(self, a):
         self.column(self.psi, self.settings.width, self.h, a)
 
-    def grain_thickness(self, sampled):
-        return sampled
+    def grain_thickness(self, sample):
+        return sample()
 
     def fraction_beyond(self, front, r, smeared, weight):
         beyond = r > front

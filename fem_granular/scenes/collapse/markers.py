@@ -220,8 +220,8 @@ class MarkerInterface:
         total = np.bincount(index, weights=area, minlength=len(r_edges) - 1)
         return total / np.diff(r_edges)
 
-    def grain_thickness(self, sampled=None):
-        """(r, H): the markers' own thickness per bin of width h (psi's profile ``sampled`` is not needed)."""
+    def grain_thickness(self, sample=None):
+        """(r, H): the markers' own thickness per bin of width h (psi's profile is not needed)."""
         return self.bins, self.thickness(self.edges)
 
     def fraction_beyond(self, front, r=None, smeared=None, weight=None):

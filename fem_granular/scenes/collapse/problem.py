@@ -224,7 +224,7 @@ class Diagnostics:
     def grain_thickness(self, core=None):
         """(r, H) on every rank: the interface's grain thickness (``core``: psi's (r, core thickness)
         profile when it is already sampled)."""
-        return self.problem.interface.grain_thickness(core if core is not None else self.thicknesses()[:2])
+        return self.problem.interface.grain_thickness(lambda: core if core is not None else self.thicknesses()[:2])
 
     front = staticmethod(front_radius)
 
