@@ -105,3 +105,20 @@ def test_setting_theta_brings_sin_and_cos_along():
     at_20 = validate_case({"scene": "incline", "physics": {"model": "zero_order", "theta_deg": 20.0},
                            "mesh": {"cells": 8}}).physics.parameters()
     assert problem.values() == pytest.approx(vars(at_20), rel=1e-14)
+
+
+def test_internal_friction_agrees_with_solve_bvp_and_converges():
+    """The S_1 F(n) sgn_delta(u') friction of (46), off in every bundled case, against the peer: the FEM
+    u converges to solve_bvp's (measured 1.8e-5 at 200 P2 cells, 1.5e-6 at 400, at S_1 = 0.5, delta = 1e-2:
+    the regularised sign is steep where u' -> 0 at the surface, so the rate is above 2 but below P2's 3+)."""
+    physics = {"model": "first_order", "S_1": 0.5, "delta": 1e-2}
+    peer = ref.solve_reference(ref.default_parameters(S_1=0.5, delta=1e-2), "first_order", tol=1e-9)
+    errors = []
+    for cells in (200, 400):
+        sol = solve(cells=cells, **physics)["solution"]
+        exact = peer.fields(sol.y)
+        errors.append(max(float(np.abs(sol.fields[k] - exact[k]).max()) for k in ("u", "n", "T", "e")))
+    assert errors[0] < 3e-5 and errors[1] < 3e-6, errors
+    assert errors[0] / errors[1] > 6, errors  # faster than second order
+    # friction acts: a smaller surface speed than without it (u_surface -1.928 against -2.018)
+    assert sol.scalars["u_surface"] > solve(cells=200, model="first_order")["solution"].scalars["u_surface"]
