@@ -13,6 +13,7 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.collapse import forms
 from fem_granular.scenes.collapse import rheology as rh
 from fem_granular.scenes.collapse.problem import constants
@@ -41,7 +42,7 @@ def velocity_bc(W, msh, marker, values, component=None):
 
 
 def l2(expr, msh, dx):
-    return np.sqrt(COMM.allreduce(fem.assemble_scalar(fem.form(expr * dx)), op=MPI.SUM))
+    return np.sqrt(global_scalar(fem.form(expr * dx)))
 
 
 # --- T3: axisymmetric (and planar) Stokes with constant viscosity, manufactured solution -----------

@@ -9,6 +9,7 @@ import ufl
 from dolfinx import fem, mesh
 from mpi4py import MPI
 
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.collapse.forms import Geometry
 from fem_granular.scenes.collapse.markers import MarkerInterface, PointEvaluator
 from fem_granular.scenes.collapse.problem import ColumnSampler
@@ -27,7 +28,7 @@ def interface(kind, sweeps=20, tolerance=0.2):
 
 def psi_integral(markers, geom):
     form = fem.form(markers.psi * geom.weight * ufl.dx(domain=markers.mesh))
-    return markers.mesh.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
+    return global_scalar(form)
 
 
 def psi_max(markers):

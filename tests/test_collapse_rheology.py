@@ -122,9 +122,13 @@ def test_barker_gray_constants_and_continuity():
     Checked here: those numbers hold for mu_inf = 0; with the tutorial's mu_inf = 0.05 they are
     0.01917 and 2.968e3 (not, as they are easily quoted, for mu_inf = 0.05).
     """
-    I1, A = rh.barker_gray_constants(**JOP, alpha=1.9, mu_inf=0.0)
+    def constants(mu_inf):  # as the case derives them (rheology.derived)
+        p = rh.parameters(law="barker_gray", **JOP, alpha=1.9, mu_inf=mu_inf)
+        return p.I_1N, p.A_minus
+
+    I1, A = constants(0.0)
     assert I1 == pytest.approx(0.0194, rel=0.005) and A == pytest.approx(2.98e3, rel=0.005)
-    I1, A = rh.barker_gray_constants(**JOP, alpha=1.9, mu_inf=0.05)
+    I1, A = constants(0.05)
     assert I1 == pytest.approx(0.01917, rel=1e-3) and A == pytest.approx(2.968e3, rel=1e-3)
     mu = lambda I: rh.barker_gray.mu(I, **JOP, alpha=1.9, mu_inf=0.05, I_1N=I1, A_minus=A)
     assert mu(I1 * (1 - 1e-9)) == pytest.approx(mu(I1 * (1 + 1e-9)), rel=1e-6)

@@ -11,6 +11,7 @@ import ufl
 from dolfinx import fem
 
 from fem_granular.case import validate_case
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.incline import closures as c
 from fem_granular.scenes.incline.forms import FIELDS, Fields, strong_residuals
 from fem_granular.scenes.incline.problem import InclineProblem, interval_mesh
@@ -46,9 +47,7 @@ def l2_errors(model, cells, degree):
     problem.set_initial(**{k: start[k] for k in names})
     problem.solve()
     dx = ufl.Measure("dx", domain=problem.mesh, metadata={"quadrature_degree": 3 * degree + 6})
-    comm = problem.mesh.comm
-    return {name: np.sqrt(comm.allreduce(fem.assemble_scalar(fem.form((getattr(problem.fields, name)
-                                                                        - getattr(ex, name)) ** 2 * dx))))
+    return {name: np.sqrt(global_scalar(fem.form((getattr(problem.fields, name) - getattr(ex, name)) ** 2 * dx)))
             for name in names}
 
 

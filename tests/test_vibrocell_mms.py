@@ -34,6 +34,7 @@ import ufl
 from dolfinx import fem
 
 from fem_granular.case import validate_case
+from fem_granular.scalars import global_scalar
 from fem_granular.scenes.vibrocell import forms
 from fem_granular.scenes.vibrocell.problem import VibrocellProblem
 from fem_granular.scenes.vibrocell.scene import steady_state
@@ -100,7 +101,7 @@ def on(condition):
 
 
 def assemble(form, problem):
-    return problem.mesh.comm.allreduce(fem.assemble_scalar(fem.form(form)))
+    return global_scalar(fem.form(form))
 
 
 def cell_case(closure, cells):

@@ -37,9 +37,9 @@ class Interface(Protocol):
 
 
 def make_interface(case, psi, velocity, geom, h_fine, petsc_options):
-    """The case's interface. ``velocity``: (the collapsed P2 velocity Function the markers read, refreshed
-    before every advect; the UFL velocity of the (u, p) unknown the level set's forms use)."""
+    """The case's interface, moved by ``velocity`` (the P2 velocity Function of the last accepted step,
+    refreshed by the problem before every advect)."""
     settings = case.interface
     if settings.method == "markers":
-        return MarkerInterface(psi, velocity[0], geom, settings, h_fine, width=case.box()[0])
-    return ConservativeLevelSet(psi, velocity[1], geom, settings, h_fine, petsc_options=petsc_options)
+        return MarkerInterface(psi, velocity, geom, settings, h_fine, width=case.box()[0])
+    return ConservativeLevelSet(psi, velocity, geom, settings, h_fine, petsc_options=petsc_options)

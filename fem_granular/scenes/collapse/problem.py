@@ -108,9 +108,9 @@ class CollapseProblem:
         self.bcs = self._conditions(case.base.condition)
         options = {**SOLVER_DEFAULTS, **(LAGGED_DEFAULTS if lagged else {}), **case.solver.petsc_options}
         self.solver = NonlinearSolver(F, self.w, self.bcs, name="collapse_up_", petsc_options=options)
-        self.velocity = fem.Function(self.V, name="velocity")  # u of the last accepted step, for the markers
-        self.interface = make_interface(case, self.psi, (self.velocity, ufl.as_vector((u[0], u[1]))), self.geom,
-                                        self.h_fine, case.solver.petsc_options)
+        self.velocity = fem.Function(self.V, name="velocity")  # u of the last accepted step: moves the interface
+        self.interface = make_interface(case, self.psi, self.velocity, self.geom, self.h_fine,
+                                        case.solver.petsc_options)
         self.diagnostics = Diagnostics(self)
 
     def _conditions(self, base):

@@ -20,7 +20,6 @@ class InclineSolution:
 
     def __init__(self, problem):
         self.model = problem.model
-        self.values = problem.values()
         self.p = p = problem.parameters()
         nodal = {}
         for (V, dofs), name in zip(problem.subspaces, problem.names):

@@ -120,7 +120,6 @@ class VibrocellProblem:
             self.bcs.append(fem.dirichletbc(self.theta_base, dofs_th, self.W.sub(2)))
         self.solver = NonlinearSolver(F, self.w, self.bcs, name="vibrocell_", petsc_options=petsc_options)
         self.subspaces = [self.W.sub(i).collapse() for i in range(3)]
-        self._mass_form = fem.form(self.state.phi * self.dx)
 
     # ---- state ---------------------------------------------------------------------------
     def target_mass(self):
@@ -128,11 +127,11 @@ class VibrocellProblem:
         return self.case.target_mass
 
     def mass(self):
-        return global_scalar(self._mass_form)
+        return self.integral("mass", lambda: self.state.phi * self.dx)
 
     def integral(self, name, integrand):
         """The global value of the form ``integrand()``, compiled on the first call under ``name`` and kept
-        (the diagnostics' scalars: one compilation per problem, not per call)."""
+        (the mass, the diagnostics' and the transient history's scalars: one compilation per problem)."""
         form = self._integrals.get(name)
         if form is None:
             form = self._integrals[name] = fem.form(integrand())

@@ -6,14 +6,12 @@ import time
 
 import numpy as np
 import ufl
-from dolfinx import fem
 from mpi4py import MPI
 
 from fem_granular.errors import AdmissibilityError
 from fem_granular.output.log import Progress
 from fem_granular.output.profiles import LineProfile, gather_nodal
 from fem_granular.output.sampling import sample
-from fem_granular.scalars import global_scalar
 from fem_granular.scenes.vibrocell.case import walls_of
 from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, base_flux, stress, viscous_heating, wall_fluxes
 from fem_granular.scenes.vibrocell.problem import VibrocellProblem
@@ -186,9 +184,9 @@ def diagnostics(problem):
     PdU = integral("pressure_work", lambda: ufl.inner(stress(closure, s, e, problem.gdim), ufl.grad(s.u)) * dx)
     D = 0.0
     if problem.gdim == 2:
-        D_left, D_right = wall_fluxes(closure, s, e, problem.params.walls)
-        out["wall_loss_left"] = integral("wall_loss_left", lambda: D_left * ds(LEFT))
-        out["wall_loss_right"] = integral("wall_loss_right", lambda: D_right * ds(RIGHT))
+        walls = problem.params.walls
+        out["wall_loss_left"] = integral("wall_loss_left", lambda: wall_fluxes(closure, s, e, walls)[0] * ds(LEFT))
+        out["wall_loss_right"] = integral("wall_loss_right", lambda: wall_fluxes(closure, s, e, walls)[1] * ds(RIGHT))
         D = out["wall_loss_left"] + out["wall_loss_right"]
     out.update(base_input=J, collisional_dissipation=Gamma, pressure_work=PdU,
                viscous_heating=integral("viscous_heating", lambda: viscous_heating(closure, s, e, problem.gdim) * dx))
@@ -326,12 +324,11 @@ def solve_transient(case, comm, run_dir):
     tr = case.transient
     rows = []
     s = problem.state
-    thermal_energy = fem.form(s.phi * s.Theta * problem.dx)
 
     def on_step(step, t, dt, its):
         mass = problem.mass()
-        rows.append({"step": step, "t": t, "dt": dt, "newton": its, "mass": mass,
-                     "Theta_mean": global_scalar(thermal_energy) / mass})
+        thermal = problem.integral("thermal_energy", lambda: s.phi * s.Theta * problem.dx)
+        rows.append({"step": step, "t": t, "dt": dt, "newton": its, "mass": mass, "Theta_mean": thermal / mass})
         reason = inadmissibility(problem)  # a packed gas is no state to march on from (nothing is clipped)
         if reason is not None:
             raise AdmissibilityError(f"transient: inadmissible state at t = {t:.6g} (step {step}): {reason}")

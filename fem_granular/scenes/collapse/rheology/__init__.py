@@ -93,12 +93,6 @@ def well_posed_range(mu_s, mu_2, I_0, mu_inf=0.0, lo=1e-9, hi=1e3, samples=4000)
     return lower, upper
 
 
-def barker_gray_constants(mu_s, mu_2, I_0, alpha=1.9, mu_inf=0.0):
-    """(I_1N, A_-): the lower bound of the well-posed range and Barker & Gray's matching constant."""
-    I1 = lower_well_posed_bound(mu_s, mu_2, I_0, mu_inf)
-    return I1, barker_gray.A_minus(mu_s, mu_2, I_0, alpha, mu_inf, I1)
-
-
 def lower_well_posed_bound(mu_s, mu_2, I_0, mu_inf=0.0):
     """I_1N, below which the mu(I) curve (mu_s, mu_2, I_0, mu_inf) is ill posed; ValueError if nowhere well posed."""
     bounds = well_posed_range(mu_s, mu_2, I_0, mu_inf)
