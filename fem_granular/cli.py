@@ -35,6 +35,16 @@ def _print0(*args, file=sys.stdout, end="\n"):
         print(*args, file=file, end=end, flush=True)
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is not a number of unknowns (at least 1)")
+    return value
+
+
 def _parser():
     parser = argparse.ArgumentParser(prog="fem-granular", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -44,7 +54,7 @@ def _parser():
     run.add_argument("--output", "-o", help="output folder (default: output.directory, else results/<case name>)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a case key: dotted path or unique bare name, e.g. --set sigma=0.8")
-    run.add_argument("--max-dofs", type=int, default=None, metavar="N",
+    run.add_argument("--max-dofs", type=_positive_int, default=None, metavar="N",
                      help="refuse a case estimated above N unknowns (default 5 000 000; a case whose estimated "
                           "memory exceeds the machine's is refused whatever N)")
     run.add_argument("--restart", metavar="DIR",
@@ -55,7 +65,7 @@ def _parser():
     validate = sub.add_parser("validate", help="check a case file and print it resolved")
     validate.add_argument("case")
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    validate.add_argument("--max-dofs", type=int, default=None, metavar="N", help="as for run")
+    validate.add_argument("--max-dofs", type=_positive_int, default=None, metavar="N", help="as for run")
 
     sub.add_parser("schema", help="print the JSON Schema of case files")
 
@@ -65,7 +75,7 @@ def _parser():
                        help="a key and its values; several --grid make a tensor grid")
     sweep.add_argument("--output", "-o")
     sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    sweep.add_argument("--max-dofs", type=int, default=None, metavar="N", help="as for run, for every point")
+    sweep.add_argument("--max-dofs", type=_positive_int, default=None, metavar="N", help="as for run, for every point")
     sweep.add_argument("--restart", metavar="DIR",
                        help="continue a stopped sweep (DIR or DIR.partial): points finished with the same case are "
                             "kept, a stopped point resumes from its checkpoint, the others run")
@@ -87,7 +97,9 @@ def _parser():
 
 
 def _output_dir(case, case_path, override):
-    if override:
+    if override is not None:
+        if not override.strip():
+            raise CaseError("--output '': an empty folder name; give a folder, e.g. --output results/NAME")
         return Path(override)
     if case.output.directory:
         return Path(case.output.directory)
@@ -103,7 +115,8 @@ def cmd_run(args):
     from fem_granular.solve.checkpoint import check_restart
 
     source, _, _ = check_restart(args.restart, case)  # refused here (exit 2) before anything is written
-    out_dir = Path(args.output) if args.output else source.with_name(source.name.removesuffix(".partial"))
+    out_dir = (_output_dir(case, args.case, args.output) if args.output is not None
+               else source.with_name(source.name.removesuffix(".partial")))
     code, _ = run_case(case, raw, args.case, out_dir, resume_from=source, overrides=args.set,
                        max_dofs=args.max_dofs)
     return code
@@ -182,22 +195,30 @@ def cmd_sweep(args):
         from fem_granular.solve.checkpoint import restart_folder
 
         source = restart_folder(args.restart, "sweep")  # refused here (exit 2) before anything is written
-        root = Path(args.output) if args.output else source.with_name(source.name.removesuffix(".partial"))
+        root = (_output_dir(base, args.case, args.output) if args.output is not None
+                else source.with_name(source.name.removesuffix(".partial")))
         sweep_dir = RunDirectory(root, resume_from=source, protect=(args.case,))
     else:
         sweep_dir = RunDirectory(_output_dir(base, args.case, args.output), protect=(args.case,))
     root = sweep_dir.final
     rows = []
     failed = 0
+    from fem_granular.solve import stop
+
     for name, coords, case, raw_point in points:
+        # the CLI holds the stop flag over the whole sweep (main), so a signal during one point is not
+        # forgotten by the next: the sweep stops at this point, or before the next one starts
         code, summary = _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting=bool(args.restart))
-        if code == EXIT_INTERRUPTED:  # a signal stops the whole sweep (its folder stays .partial)
+        if code == EXIT_INTERRUPTED or stop.pending(MPI.COMM_WORLD) is not None:
             command = shlex.join(["fem-granular", "sweep", str(args.case),
                                   *[part for grid in args.grid for part in ("--grid", grid)],
                                   *[part for item in args.set for part in ("--set", item)],
                                   "--restart", str(sweep_dir.staging)])
-            _print0(f"sweep stopped at point {name}; resume the sweep with:\n  {command}", file=sys.stderr)
-            return code
+            where = f"at point {name}" if code == EXIT_INTERRUPTED else f"after point {name}"
+            sweep_dir.interrupted(f"Interrupted ({stop.SIGNALS.received or 'signal'}) {where}.\nResume the sweep "
+                                  f"with:\n  {command}\n")
+            _print0(f"sweep stopped {where}; resume the sweep with:\n  {command}", file=sys.stderr)
+            return EXIT_INTERRUPTED
         row = {**coords, "status": "ok" if code == 0 else "failed"}
         if summary:
             row.update({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
@@ -260,16 +281,41 @@ def _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting):
     return run_case(case, raw_point, args.case, final, extra=extra, max_dofs=args.max_dofs)
 
 
+def _report(args, default, work):
+    """Run ``work(folder)`` into a report folder (bench, stability) with a run folder's protection: a
+    user's folder or file is refused before anything is computed, the report is written into
+    DIR.partial and moved into place when done. Returns (work's result, the final folder)."""
+    from fem_granular.output.provenance import provenance
+    from fem_granular.output.run_dir import RunDirectory
+
+    if args.output is not None and not args.output.strip():
+        raise CaseError("--output '': an empty folder name; give a folder, e.g. --output bench/out/NAME")
+    report = RunDirectory(Path(args.output) if args.output is not None else default)
+    try:
+        result = work(report.staging)
+    except KeyboardInterrupt:
+        report.interrupted(f"Interrupted (SIGINT) during '{args.command}'; run it again.\n")
+        raise
+    except Exception as error:
+        report.fail(error)
+        raise
+    passed = result.get("passed") if isinstance(result, dict) else None
+    final = report.finish({"command": args.command, "scene": args.scene, "quick": args.quick, "passed": passed,
+                           "provenance": provenance()})
+    return result, final
+
+
 def cmd_bench(args):
     from fem_granular.output.log import setup_logging
 
     setup_logging("WARNING")
     module = importlib.import_module(f"fem_granular.bench.{args.scene}")
-    out = Path(args.output or Path("bench") / "out" / args.scene)
     extra = {key: value for key, value in (("source", args.source), ("which", args.gate)) if value}
     if extra and args.scene != "collapse":
         raise CaseError(f"bench --from/--gate: only the collapse has a sweep over a to read, not {args.scene}")
-    result = module.run(out, quick=args.quick, log=lambda line: _print0(line, file=sys.stderr), **extra)
+    result, out = _report(args, Path("bench") / "out" / args.scene,
+                          lambda folder: module.run(folder, quick=args.quick,
+                                                    log=lambda line: _print0(line, file=sys.stderr), **extra))
     _print0(f"bench: report in {out / 'report.md'}", file=sys.stderr)
     if isinstance(result, dict) and result.get("passed") is False:  # a gate was checked and failed
         _print0("bench: the gate FAILED (report.md lists each check)", file=sys.stderr)
@@ -283,8 +329,9 @@ def cmd_stability(args):
 
     setup_logging("ERROR")  # each failed point is reported in the map, not logged as an error
     module = importlib.import_module(f"fem_granular.stability.{args.scene}")
-    out = Path(args.output or Path("bench") / "out" / "stability" / args.scene)
-    module.run(out, quick=args.quick, log=lambda line: _print0(line, file=sys.stderr))
+    _, out = _report(args, Path("bench") / "out" / "stability" / args.scene,
+                     lambda folder: module.run(folder, quick=args.quick,
+                                               log=lambda line: _print0(line, file=sys.stderr)))
     _print0(f"stability: report in {out / 'report.md'}", file=sys.stderr)
     return 0
 
@@ -338,17 +385,32 @@ def _check_text(argv):
             raise CaseError(f"argument {arg.encode('utf-8', 'backslashreplace').decode()!r}: not UTF-8 text") from None
 
 
+HOLDS_STOP_FLAG = ("run", "sweep")
+"""Commands that take SIGINT/SIGTERM as 'stop at the next step' from their first line to their last, so
+that no signal falls between two runs (a sweep's points) or after the last step (the default handler
+would kill the process there, exit 143)."""
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
     comm = MPI.COMM_WORLD
     agree = comm.Dup() if comm.size > 1 else comm  # the final agreement's own communicator: it cannot match
     try:                                           # a collective that another rank is still waiting in
         _check_text(sys.argv[1:] if argv is None else argv)
-        code, message = COMMANDS[args.command](args), None
+        from fem_granular.solve import stop  # (dolfinx and PETSc load here, after the arguments are checked)
+
+        if args.command in HOLDS_STOP_FLAG:
+            with stop.SIGNALS:
+                code, message = COMMANDS[args.command](args), None
+                if code == 0 and stop.SIGNALS.received:  # (it came after the last step: nothing was left to stop)
+                    message = (f"fem-granular: {stop.SIGNALS.received} received after the {args.command} had "
+                               "finished: its results are complete")
+        else:
+            code, message = COMMANDS[args.command](args), None
     except CaseError as error:
         code, message = EXIT_BAD_CASE, f"fem-granular: error: {_one_line(error)}"
     except KeyboardInterrupt:
-        code, message = EXIT_INTERRUPTED, "fem-granular: interrupted (SIGINT) before the run started; nothing kept"
+        code, message = EXIT_INTERRUPTED, f"fem-granular: interrupted (SIGINT) during '{args.command}'; nothing kept"
     except Exception:  # a bug: the traceback, and no rank left waiting for this one
         traceback.print_exc()
         sys.stderr.flush()

@@ -6,6 +6,7 @@
         SteppingError (solve.stepping)    a time or pseudo-time march that cannot go on (``kind``)
         ContinuationError (solve.continuation)  a parameter continuation that stalled
         AdmissibilityError                a state outside the model's admissible set
+        ConservationError                 a result that fails the run's own conservation checks
         NonFiniteResult (output.run_dir)  a result with a NaN or an infinity in it
 
 Stop signals and checkpoint limits (exit 4) are not errors of the run and live in ``solve.stop`` and
@@ -26,3 +27,12 @@ class AdmissibilityError(FemGranularError):
     def __init__(self, message, quantity=None, value=None, where=None, bound=None):
         super().__init__(message)
         self.quantity, self.value, self.where, self.bound = quantity, value, where, bound
+
+
+class ConservationError(FemGranularError):
+    """A result whose own balance checks fail (mass, energy): not a converged solution, whatever the
+    solver reported. ``check`` names the balance, ``value`` and ``limit`` its measure and bound."""
+
+    def __init__(self, message, check=None, value=None, limit=None):
+        super().__init__(message)
+        self.check, self.value, self.limit = check, value, limit

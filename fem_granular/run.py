@@ -15,6 +15,7 @@ Exit codes: 0 success, 2 bad case (nothing written), 3 a solve failed or its res
 
 import logging
 import shlex
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +26,7 @@ from mpi4py import MPI
 from fem_granular.case import CaseError, load_case
 from fem_granular.case.loader import case_from_dict
 from fem_granular.errors import FemGranularError
+from fem_granular.output.run_dir import OutputWriteError
 from fem_granular.scenes import get as get_scene
 
 EXIT_BAD_CASE = 2
@@ -34,11 +36,41 @@ EXIT_INTERRUPTED = 4
 log = logging.getLogger("fem_granular")
 
 
+class UnusableEnvironment(CaseError):
+    """The environment cannot run a case (a JIT cache or configuration folder that cannot exist): exit 2."""
+
+
+def check_environment():
+    """Refuse (UnusableEnvironment) a run whose form compiler could not keep its cache or read its
+    configuration: dolfinx's JIT cache ($XDG_CACHE_HOME/fenics, default ~/.cache/fenics) must be a
+    folder that exists or can be made, and FFCx's user configuration ($XDG_CONFIG_HOME/ffcx, default
+    ~/.config/ffcx) a path it can look in (FFCx stops on anything but a missing file)."""
+    import os
+
+    home = Path.home()
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or home / ".cache") / "fenics"
+    config = Path(os.environ.get("XDG_CONFIG_HOME") or home / ".config") / "ffcx" / "ffcx_options.json"
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UnusableEnvironment(f"the form compiler's cache folder {cache} cannot be made ({error.strerror}); set "
+                                  "XDG_CACHE_HOME (or HOME) to a writable folder") from None
+    try:
+        config.stat()
+    except FileNotFoundError:
+        pass
+    except OSError as error:
+        raise UnusableEnvironment(f"the form compiler's configuration {config} cannot be looked up ({error.strerror}); "
+                                  "set XDG_CONFIG_HOME (or HOME) to a folder") from None
+
+
 def preflight(case, max_dofs=None):
     """What a run is refused for (CaseError) beyond the schema, checked before anything is written:
-    its estimated size against ``max_dofs`` and the machine (``case.size``), and its PETSc options."""
+    the environment, its estimated size against ``max_dofs`` and the machine (``case.size``), and
+    its PETSc options."""
     from fem_granular.case.size import check_size
 
+    check_environment()
     check_size(case, max_dofs=max_dofs, ranks=MPI.COMM_WORLD.size)
     if case.solver.petsc_options:  # (PETSc is loaded only to read them)
         from fem_granular.solve.snes import check_petsc_options
@@ -56,22 +88,39 @@ def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overri
     ``checkpoint.check_restart``); ``overrides`` (the --set values) go into the resume command
     printed when the run is interrupted.
     """
-    from fem_granular.output.log import setup_logging
-    from fem_granular.output.provenance import provenance
     from fem_granular.output.run_dir import RunDirectory
     from fem_granular.solve import stop as stop_signals
-    from fem_granular.solve.checkpoint import RunInterrupted
 
     comm = MPI.COMM_WORLD
     preflight(case, max_dofs)
+    before = stop_signals.pending(comm)
+    if before is not None:  # (a sweep or a script holding the stop flag: nothing is started after a signal)
+        log.warning("%s received before %s started: not started, nothing written", before, out_dir)
+        return EXIT_INTERRUPTED, None
     run_dir = RunDirectory(out_dir, comm, resume_from=resume_from, protect=(case_path,))
-    setup_logging(case.output.log_level, run_dir.path("run.log"))
-    scene = get_scene(case.scene)
-    log.info("fem-granular %s: %s -> %s (%d ranks)", case.scene, case_path, out_dir, comm.size)
-    run_dir.write_text("case.yaml", _yaml(case.model_dump(mode="json")))
+    try:
+        return _run_in(run_dir, case, raw, case_path, out_dir, extra, overrides)
+    finally:
+        if "fem_granular.solve.snes" in sys.modules:  # (PETSc loaded)
+            sys.modules["fem_granular.solve.snes"].forget_all_options()
+
+
+def _run_in(run_dir, case, raw, case_path, out_dir, extra, overrides):
+    """run_case's run in its claimed folder: success, or the folder left as a failure or an interruption."""
+    from fem_granular.output.log import setup_logging
+    from fem_granular.output.provenance import provenance
+    from fem_granular.solve import stop as stop_signals
+    from fem_granular.solve.checkpoint import RunInterrupted
+
+    comm = run_dir.comm
     t0 = time.perf_counter()
     try:
         with stop_signals.SIGNALS:
+            setup_logging(case.output.log_level, run_dir.path("run.log"))
+            scene = get_scene(case.scene)
+            log.info("fem-granular %s: %s -> %s (%d rank%s)", case.scene, case_path, out_dir, comm.size,
+                     "" if comm.size == 1 else "s")
+            run_dir.write_text("case.yaml", _yaml(case.model_dump(mode="json")))
             results = scene.run(case, run_dir)
             summary = {"case_file": str(case_path), **(extra or {}), **results,
                        "wall_s": time.perf_counter() - t0,
@@ -82,9 +131,15 @@ def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overri
     except CaseError:  # found once the run had begun (a PETSc option never read): nothing is kept
         run_dir.discard()
         raise
-    except FemGranularError as error:  # a solve, a march, an inadmissible or non-finite result
+    except FemGranularError as error:  # a solve, a march, an inadmissible or non-finite result, a full disk
         run_dir.fail(error)
         log.error("run failed: %s", error)
+        log.error("incomplete results left in %s", run_dir.staging)
+        return EXIT_SOLVE_FAILED, None
+    except OSError as error:  # a write outside the project's writers (HDF5, a plot) on a full disk, say
+        failure = OutputWriteError(f"{type(error).__name__}: {error}")
+        run_dir.fail(failure)
+        log.error("run failed: %s", failure)
         log.error("incomplete results left in %s", run_dir.staging)
         return EXIT_SOLVE_FAILED, None
     except stop_signals.SolveInterrupted as stop:
@@ -101,6 +156,16 @@ def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overri
         log.warning("run stopped (%s) after step %d at t = %.6g; checkpoint %s", stop.reason, stop.step, stop.t,
                     stop.path)
         log.warning("resume with: %s", command)
+        return EXIT_INTERRUPTED, None
+    except Exception as error:
+        if not stop_signals.SIGNALS.received:
+            raise
+        # a stop signal sent to the process group also reaches child processes (the JIT compiler), whose
+        # failure surfaces as an exception of its own: that is the interruption, not a bug
+        run_dir.interrupted(f"Interrupted ({stop_signals.SIGNALS.received}): a child process was stopped by it "
+                            f"({type(error).__name__}); no resumable state from this point: run the case again.\n")
+        log.warning("run stopped (%s): %s: %s", stop_signals.SIGNALS.received, type(error).__name__,
+                    " ".join(str(error).split())[:200])
         return EXIT_INTERRUPTED, None
     log.info("wrote %s (%.2f s)", final, summary["wall_s"])
     return 0, summary
@@ -132,6 +197,9 @@ def load(source, overrides=None):
     keys (``{"physics.theta_deg": 25}``) or a list of ``"KEY=VALUE"`` strings. Raises CaseError."""
     if isinstance(overrides, dict):
         overrides = [f"{key}={_yaml_value(value)}" for key, value in overrides.items()]
+    elif overrides is not None and not (isinstance(overrides, (list, tuple)) and
+                                        all(isinstance(item, str) for item in overrides)):
+        raise CaseError(f"overrides = {overrides!r}: a dict {{key: value}} or a list of 'KEY=VALUE' strings")
     case, _ = (case_from_dict if isinstance(source, dict) else load_case)(source, overrides or ())
     return case
 

@@ -17,6 +17,7 @@ an address-space limit so that a case wrongly accepted cannot exhaust the machin
 from mpi4py import MPI  # noqa: F401
 
 import contextlib
+import copy
 import functools
 import io
 import json
@@ -37,7 +38,6 @@ import pytest
 import yaml
 from hypothesis import HealthCheck, given, note, settings
 from hypothesis import strategies as st
-from pydantic import BaseModel
 
 from conftest import CASES, ROOT, _mpirun_prefix, without_launcher_report
 
@@ -563,6 +563,52 @@ def test_validate_malformed_set(tmp_path, scene, assignment):
     must = assignment in BAD_SET and not (assignment == "scene=collapse" and scene == "collapse")
     run_in_box(tmp_path, ["case.yaml", "--set", assignment], command="validate", content=BASE_TEXT[scene],
                must_refuse=must, why=f"{scene}: --set {assignment!r}")
+
+
+# PETSc options: names of the allowed families, and of the families that load code, read or write files
+# or start programs, under the sub-solver prefixes, with values that name types, numbers and files.
+# validate must refuse the acting ones and never touch a file (the sandbox holds a payload module and
+# a victim file to aim at).
+ACTING_NAMES = ["pc_python_type", "ksp_python_type", "snes_python_type", "snes_linesearch_python_type",
+                "mat_python_type", "options_file", "options_file_yaml", "options_left", "help", "version", "log_view",
+                "log_trace", "malloc_dump", "memory_view", "on_error_attach_debugger", "start_in_debugger",
+                "stop_for_debugger", "snes_view_pre", "snes_monitor_solution", "snes_monitor_lg_residualnorm",
+                "ksp_view_mat", "ksp_view_rhs", "mat_view", "vec_view", "viewer_binary_filename", "draw_pause",
+                "dll_append", "mat_mumps_icntl_1", "mat_mumps_icntl_2", "mat_mumps_icntl_3", "mat_mumps_icntl_22",
+                "history"]
+ALLOWED_NAMES = [name for name in __import__("fem_granular.case.petsc_policy", fromlist=["x"]).allowed_names()
+                 if not name.endswith("_N")] + ["mat_mumps_icntl_14", "mat_mumps_icntl_28", "mat_mumps_cntl_1"]
+OPTION_PREFIXES = ["", "", "", "fieldsplit_0_", "fieldsplit_u_", "sub_", "mg_levels_", "mg_levels_1_", "mg_coarse_"]
+ACTING_VALUES = ["python", "shell", "payload.X", ":victim.txt", "ascii:victim.txt", "binary:victim.bin",
+                 "ascii:victim.txt::append", "draw", "hdf5:victim.h5", ":/dev/null", "victim.txt"]
+PLAIN_VALUES = [None, True, False, 0, 1, -1, 50, 1e-8, "1e-8", 0.5, "lu", "mumps", "gmres", "bogus", ".inf", "ü",
+                "::ascii_info_detail", ""]
+
+
+@st.composite
+def petsc_option_example(draw):
+    acting_name = draw(st.booleans())
+    name = draw(st.sampled_from(OPTION_PREFIXES)) + draw(st.sampled_from(ACTING_NAMES if acting_name
+                                                                         else ALLOWED_NAMES))
+    acting_value = draw(st.sampled_from([False, False, True]))
+    value = draw(st.sampled_from(ACTING_VALUES if acting_value else PLAIN_VALUES))
+    return name, value, acting_name or acting_value
+
+
+def _option_box(box):
+    (box.dir / "payload.py").write_text("open('PAYLOAD_RAN', 'w').write('x')\nclass X:\n    pass\n")
+    (box.dir / "victim.txt").write_text("years of work\n")
+
+
+@fuzz_settings(120)
+@given(example=petsc_option_example(), scene=SCENES)
+def test_validate_fuzzed_petsc_options(tmp_path, example, scene):
+    """No PETSc option a case sets runs code or writes a file; the acting ones are refused (exit 2, one line)."""
+    name, value, acting = example
+    raw = copy.deepcopy(BASE_RAW[scene])
+    raw.setdefault("solver", {})["petsc_options"] = {name: value}
+    run_in_box(tmp_path, ["case.yaml"], command="validate", content=dump(raw), setup=_option_box,
+               must_refuse=acting, why=f"{scene}: petsc_options {name} = {value!r}")
 
 
 # fixed probes through validate: the worst cases, each must be refused with one line

@@ -38,10 +38,11 @@ def test_calibrated_point_converges_to_the_calibrated_column():
 
 
 def test_dense_point_stops_with_the_packing_diagnosis():
-    """V* = 0.5, e = 0.5: the bed packs; the stalled pseudo-time is reported as the packed state it stopped at."""
+    """V* = 0.5, e = 0.5: the bed packs; pseudo-time runs past the packing limit to phi = 1.2, and stops: reported
+    as the diverged iterate it is (not as a packed bed), with the packing limit it passed."""
     r = record(0.5, 0.5, stab.LOG_DENSITY)
     assert r["status"] == FAILED
-    assert r["reason"] == "inadmissible: phi >= 0.635 (packed bed)", r
+    assert r["reason"] == "inadmissible: phi > 1 (diverged past packing)", r
     assert "packing limit 0.635" in r["message"] and "no steady state" in r["message"], r["message"]
     assert r["metrics"] == {}  # nothing of the failed state is reported as a result
 

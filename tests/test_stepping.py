@@ -122,6 +122,7 @@ class _StuckSolver:
         self.history = history
         self.calls = 0
         self.fail_every = fail_every
+        self.rounding_level_ok = False
         self.b = history.u.x.petsc_vec.duplicate()
         self.b.set(1.0)
         self.snes = type("S", (), {"getTolerances": lambda s: (1e-8, 1e-10, 1e-12, 50),

@@ -6,6 +6,8 @@ from typing import Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from fem_granular.case import petsc_policy
+
 PetscValue = Union[bool, int, float, str, None]
 
 
@@ -61,8 +63,14 @@ class SolverBlock(Strict):
     """Nonlinear solver settings (PETSc SNES)."""
 
     petsc_options: dict[str, PetscValue] = key(
-        {}, "PETSc options merged over the defaults (newtonls, bt line search, MUMPS LU, rtol=atol=stol=1e-12), "
-        "keys without prefix or leading dash, e.g. {snes_monitor: null, snes_max_it: 80}")
+        {}, "PETSc options merged over the scene's defaults (newtonls, bt line search, MUMPS LU), keys without "
+        "prefix or leading dash, e.g. {snes_monitor: null, snes_max_it: 80}; only the solver families of "
+        "docs/user_guide.md §5 (types from a fixed list, numbers, flags, monitors to the log), never code or files")
+
+    @field_validator("petsc_options")
+    @classmethod
+    def _allowed_options(cls, options):
+        return petsc_policy.check(options)
 
 
 class OutputBlock(Strict):

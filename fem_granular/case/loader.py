@@ -4,7 +4,9 @@ Every problem becomes one :class:`CaseError` naming the key, the value and what 
 """
 
 import copy
+import os
 import re
+import stat
 import typing
 from pathlib import Path
 
@@ -230,8 +232,12 @@ def load_case(path, overrides=()):
     """Read, override and validate a case file. Returns (case, raw dict as resolved)."""
     path = Path(path)
     try:
+        kind = os.stat(path).st_mode
+        if not stat.S_ISREG(kind):  # a FIFO would block the open, a device never end
+            what = "a folder" if stat.S_ISDIR(kind) else "a FIFO" if stat.S_ISFIFO(kind) else "not a regular file"
+            raise CaseError(f"{path}: the case file is {what}; give a YAML file")
         with open(path, "rb") as handle:
-            data = handle.read(MAX_CASE_BYTES + 1)  # (a device such as /dev/zero never ends)
+            data = handle.read(MAX_CASE_BYTES + 1)
     except OSError as error:
         raise CaseError(f"{path}: cannot read the case file ({error.strerror})") from None
     if len(data) > MAX_CASE_BYTES:

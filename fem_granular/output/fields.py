@@ -8,8 +8,8 @@ import numpy as np
 from dolfinx import fem, io
 from mpi4py import MPI
 
-from fem_granular.compat import interpolation_points
-from fem_granular.output.run_dir import NonFiniteResult
+from fem_granular.compat import geometry_dofmap, interpolation_points
+from fem_granular.output.run_dir import NonFiniteResult, OutputWriteError, no_room
 
 
 _collectors = []
@@ -40,6 +40,9 @@ class FieldWriter:
         self.mesh = mesh
         self.write_s = 0.0
         self.stem = Path(path).stem
+        geometry = mesh.geometry.x.size + geometry_dofmap(mesh.geometry).size
+        self.h5 = Path(path).with_suffix(".h5")
+        self._ensure_room(geometry, "(the mesh)")
         self.file = io.XDMFFile(mesh.comm, str(path), "w")
         self.file.write_mesh(mesh)
         spaces = {}
@@ -65,11 +68,22 @@ class FieldWriter:
         bad = [target.name for (target, _), ok in zip(self.targets, finite) if not ok]
         if bad:
             raise NonFiniteResult(f"fields.xdmf at t = {t:g}: {', '.join(bad)} not finite")
+        self._ensure_room(sum(target.x.array.size for target, _ in self.targets), f"at t = {t:g}")
         for target, _ in self.targets:
             self.file.write_function(target, t)
         for store in _collectors:
             store[self.stem] = {target.name: target for target, _ in self.targets}
         self.write_s += time.perf_counter() - t0
+
+    def _ensure_room(self, values, what):
+        """Refuse (OutputWriteError, on every rank) a write of ``values`` numbers (this rank's) that the disk
+        or the file size limit has no room for: HDF5 reports a failed write only on stderr, and aborts the
+        process when the file is closed."""
+        needed = self.mesh.comm.allreduce(values) * 8 * 2 + 2**16  # (float64, with a margin for metadata)
+        error = no_room(self.h5, needed) if self.mesh.comm.rank == 0 else None
+        error = self.mesh.comm.bcast(error, root=0)
+        if error is not None:
+            raise OutputWriteError(f"{self.h5.with_suffix('.xdmf').name} {what}: {error}")
 
     def close(self):
         self.file.close()

@@ -1,6 +1,5 @@
 """Matplotlib figures shared by the scenes (drawn on rank 0, Agg backend, saved atomically)."""
 
-import os
 from pathlib import Path
 
 import matplotlib
@@ -8,15 +7,17 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from fem_granular.output.run_dir import writing  # noqa: E402
+
 COLOURS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
 
 def save(fig, path):
     path = Path(path)
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=130, bbox_inches="tight")
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        writing(path, lambda tmp: fig.savefig(tmp, format=path.suffix[1:], dpi=130, bbox_inches="tight"))
+    finally:
+        plt.close(fig)
 
 
 def profile_panels(path, panels, curves, depth_label="y", title=""):

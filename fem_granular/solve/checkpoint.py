@@ -31,11 +31,15 @@ import time
 import zipfile
 from pathlib import Path
 
+from typing import Literal, Optional
+
 import numpy as np
 from mpi4py import MPI
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from fem_granular.case import CaseError
 from fem_granular.case.blocks import RESULT_NEUTRAL
+from fem_granular.output.run_dir import OutputWriteError, on_rank0, writing
 from fem_granular.solve.stop import SIGNALS
 
 log = logging.getLogger(__name__)
@@ -193,20 +197,28 @@ def rows_to_arrays(rows):
 
 def rows_from_arrays(values):
     """Inverse of :func:`rows_to_arrays`: Python ints and floats again (the CSV writes them the same)."""
-    columns = {k: v.tolist() for k, v in values.items()}
-    n = len(next(iter(columns.values()))) if columns else 0
+    columns = {k: np.asarray(v).tolist() for k, v in values.items()}
+    lengths = {k: len(c) if isinstance(c, list) else -1 for k, c in columns.items()}
+    if len(set(lengths.values())) > 1 or -1 in lengths.values():
+        raise ValueError(f"columns of unequal length or not columns ({lengths})")
+    n = next(iter(lengths.values()), 0)
     return [{k: column[i] for k, column in columns.items()} for i in range(n)]
 
 
 def _write_npz(path, arrays):
-    """Rank 0: write ``path`` atomically (temporary name, fsync, rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as handle:
-        np.savez(handle, **arrays)
-        handle.flush()
-        os.fsync(handle.fileno())
-    os.replace(tmp, path)
+    """Rank 0: write ``path`` atomically (temporary name, fsync, rename); on a full disk the temporary
+    file is removed, the earlier checkpoints stay, and OutputWriteError is raised."""
+    def write(tmp):
+        with open(tmp, "wb") as handle:
+            np.savez(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise OutputWriteError(f"cannot create {path.parent} ({error.strerror or error})") from None
+    writing(path, write)
 
 
 def checkpoints_in(folder):
@@ -218,12 +230,69 @@ def checkpoints_in(folder):
     return [p for _, p in sorted(found)]
 
 
+class _StepperState(BaseModel):
+    """What :meth:`TimeStepper.state` saves, validated like case input (a hand-edited checkpoint
+    is input too)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+    t: float = Field(ge=0)
+    step: int = Field(ge=0)
+    dt_next: float = Field(gt=0)
+    dt_previous: Optional[float] = Field(gt=0)
+    newton_iterations: int = Field(ge=0)
+    rejected: int = Field(ge=0)
+    steps_kept: int = Field(ge=0)
+    finished_by: Optional[Literal["t_end", "max_steps", "on_step"]]
+
+    @field_validator("t", "dt_next", "dt_previous", mode="before")
+    @classmethod
+    def _int_is_a_number(cls, value):
+        return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
+class _Meta(BaseModel):
+    """A checkpoint's metadata (FORMAT 1)."""
+
+    model_config = ConfigDict(extra="ignore", strict=True, allow_inf_nan=False)
+    format: int
+    reason: str
+    stepper: _StepperState
+    parts: dict[str, dict]
+    functions: list[str]
+    case: dict
+    provenance: Optional[dict]
+    ranks: int = Field(ge=1)
+    written: str
+    elapsed_s: float = Field(ge=0)
+    restarts: list[dict]
+
+    @field_validator("elapsed_s", mode="before")
+    @classmethod
+    def _int_is_a_number(cls, value):
+        return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+
+
 def read_meta(path):
+    """A checkpoint's metadata, validated (CheckpointError names the first bad entry)."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            return json.loads(str(data["meta"]))
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as error:
+            meta = json.loads(str(data["meta"]))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError) as error:
         raise CheckpointError(f"checkpoint {path}: unreadable ({error})") from None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"checkpoint {path}: its metadata is a {type(meta).__name__}, not a mapping")
+    if meta.get("format") != FORMAT:  # (another format's keys are not this one's to judge)
+        return meta
+    try:
+        _Meta.model_validate(meta)
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        value = first.get("input")
+        shown = "" if first["type"] == "missing" else f" = {value!r}"[:80]
+        raise CheckpointError(f"checkpoint {path}: metadata {where}{shown}: {first['msg']} (a damaged or edited "
+                              "checkpoint)") from None
+    return meta
 
 
 def _flatten(value, prefix=""):
@@ -321,6 +390,12 @@ def check_restart(folder, case):
         more = f" (and {len(differences) - 4} more)" if len(differences) > 4 else ""
         raise CheckpointError(f"--restart {folder}: the case differs from the checkpoint's in {shown}{more}; a "
                               f"restart may change only {', '.join(may_change)}")
+    t_saved = meta["stepper"]["t"]
+    end = case.end_time() if hasattr(case, "end_time") else None
+    if end is not None and end < t_saved * (1 - 1e-12):
+        raise CheckpointError(f"--restart {folder}: the case ends at t = {end:.6g}, before the checkpoint's t = "
+                              f"{t_saved:.6g} ({path.name}); a restart only continues forward: set the end time "
+                              f"to {t_saved:.6g} or later")
     return source, path, meta
 
 
@@ -363,6 +438,7 @@ class Checkpointer:
                          resume=getattr(run_dir, "resumed_from", None) is not None,
                          provenance=provenance(run_dir.comm))
         checkpoint.run_dir = run_dir
+        run_dir.own("checkpoint/")
         return checkpoint
 
     def add_function(self, name, f):
@@ -393,10 +469,13 @@ class Checkpointer:
                     "elapsed_s": self.elapsed_before + time.perf_counter() - self.segment_start,
                     "restarts": self.restarts}
             arrays["meta"] = np.array(json.dumps(meta))
+
+        def write():
             _write_npz(path, arrays)
-            for old in checkpoints_in(self.run_folder)[: -self.settings.keep]:
+            for old in checkpoints_in(self.run_folder)[: -self.settings.keep]:  # (only once the new one is in)
                 old.unlink()
-        self.comm.barrier()
+
+        on_rank0(self.comm, write)
         self.last_save = (stepper.step, time.perf_counter())
         log.debug("checkpoint %s (%s): step %d, t = %.6g", path.name, reason, stepper.step, stepper.t)
         return path
@@ -435,8 +514,7 @@ class Checkpointer:
     def save_frame(self, index, t, functions):
         """Frame ``index`` (its XDMF fields at time t), written once, for a restart to rewrite the XDMF."""
         arrays = {"t": np.array(t), **self.store.gather({f.name: f for f in functions}, "fn.")}
-        if self.comm.rank == 0:
-            _write_npz(self.frames_folder / f"frame_{index:05d}.npz", arrays)
+        on_rank0(self.comm, lambda: _write_npz(self.frames_folder / f"frame_{index:05d}.npz", arrays))
 
     def load_frame(self, index, functions):
         """Set ``functions`` from frame ``index``; returns its time, or None when it was not stored."""
@@ -471,7 +549,11 @@ class Checkpointer:
             prefix = f"part.{name}."
             values = dict(meta["parts"].get(name, {}))
             values.update({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
-            load(values)
+            try:
+                load(values)
+            except (KeyError, ValueError, TypeError, IndexError, AttributeError) as error:
+                raise CheckpointError(f"checkpoint {path}: its part {name!r} does not load ({type(error).__name__}: "
+                                      f"{error}; a damaged or edited checkpoint)") from None
         self.elapsed_before = meta["elapsed_s"]
         info = {"checkpoint": path.name, "step": meta["stepper"]["step"], "t": meta["stepper"]["t"],
                 "ranks_before": meta["ranks"], "written": meta["written"], "elapsed_s_before": meta["elapsed_s"],

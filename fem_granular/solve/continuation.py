@@ -44,7 +44,7 @@ def march(solve, set_value, start, target, steps=1, min_fraction=1e-3, save=None
             if restore:
                 restore(state)
             step *= 0.5
-            log.info("continuation in %s: step to %.6g failed (%s), halving to %.3g", name, trial, error.reason, step)
+            log.info("continuation in %s: step to %.6g failed (%s), halving to %.3g", name, trial, error.short, step)
             if abs(step) < min_fraction * abs(span):
                 set_value(value)
                 raise ContinuationError(

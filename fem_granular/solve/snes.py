@@ -29,11 +29,23 @@ _REASONS = {
     if name.isupper() or name.startswith(("CONVERGED", "DIVERGED"))
 }
 _prefix_counter = itertools.count()
-_live = weakref.WeakSet()  # every NonlinearSolver, so a failed run can take all its options out of PETSc
+_published = {}  # prefix -> option names in PETSc's database: a failed run takes them all out, even those of a
+#                  solver already collected (its options outlive it there)
 # PETSc events that split the linear solve, read as differences around each SNES solve (PETSc's
 # default log is switched on): PCSetUp (the LU analysis and factorisation; SNES calls it outside
 # KSPSolve) and KSPSolve (the triangular solves, or the Krylov iterations).
 _LINEAR_EVENTS = {"factor_s": "PCSetUp", "triangular_s": "KSPSolve"}
+
+
+def forget_all_options():
+    """Take every solver's options out of PETSc's database. A solver built but never solved (a run that
+    failed before reaching it) would otherwise leave them there, and PETSc lists them at exit as
+    'options left'."""
+    db = PETSc.Options()
+    for prefix, keys in list(_published.items()):
+        for key in keys:
+            db.delValue(prefix + key)
+        del _published[prefix]
 
 
 def _event_times():
@@ -90,23 +102,36 @@ def check_petsc_options(petsc_options):
         snes.destroy()
 
 
+ROUNDING_LEVEL = 10.0
+"""A residual within this factor of eps |J|_inf |x|_inf (the last Jacobian) is at its rounding level: no
+iteration in floating point goes below it. Converged solves of the three scenes end at 0.02-1.2 times it;
+a stalled line search leaves the residual orders of magnitude above (docs/user_guide.md §5)."""
+
+
 class SolveError(FemGranularError):
     """A nonlinear solve that did not converge: the SNES reason, residual history and where it stopped."""
 
-    def __init__(self, prefix, reason, residuals, context=None, detail=""):
+    def __init__(self, prefix, reason, residuals, context=None, detail="", stalled=False):
         self.prefix = prefix
         self.reason = reason
+        self.stalled = stalled  # PETSc's reason was positive but the residual missed the tolerance
         self.residuals = list(residuals)
         self.context = dict(context or {})
         history = ", ".join(f"{r:.3e}" for r in self.residuals[-12:]) or "none"
         where = ", ".join(f"{k}={v}" for k, v in self.context.items()) or "first solve"
+        verdict = "did not converge" if stalled else f"failed: SNES reason {reason_name(reason)} ({reason})"
         message = (
-            f"nonlinear solve '{prefix}' failed: SNES reason {reason_name(reason)} ({reason}) "
+            f"nonlinear solve '{prefix}' {verdict} "
             f"after {max(len(self.residuals) - 1, 0)} Newton iterations; residual norms [{history}]; at {where}"
         )
         if detail:
             message += f"; {detail}"
         super().__init__(message)
+
+    @property
+    def short(self):
+        """A few words for a log line or a map's legend: the SNES reason's name, or that it stalled."""
+        return "stalled, |F| above its tolerance" if self.stalled else reason_name(self.reason)
 
 
 class NonlinearSolver:
@@ -146,13 +171,15 @@ class NonlinearSolver:
         self.residuals = []
         self.iterations_total = 0
         self.interruptible = True  # a stop signal ends the solve at its next iteration (off inside time steps)
+        # a step of a time or pseudo-time march also succeeds at the residual's rounding level: dt moves that
+        # level by orders of magnitude (the mass term M/dt), and the march's own checks judge the result
+        self.rounding_level_ok = False
         self._interrupted = None
         self.prefix = f"{name}{next(_prefix_counter)}_"
         self.options = default_petsc_options()
         self.options.update(petsc_options or {})
         self._user_options = list(petsc_options or {})  # checked once, after the first solve has read them
 
-        _live.add(self)
         snes = PETSc.SNES().create(self.comm)
         snes.setOptionsPrefix(self.prefix)
         self._publish_options()
@@ -160,8 +187,7 @@ class NonlinearSolver:
             snes.setFromOptions()
             snes.getKSP().setFromOptions()
         except PETSc.Error as error:  # an unknown type name, a value PETSc cannot parse: a bad case value
-            for solver in list(_live):
-                solver._forget_options()
+            forget_all_options()
             raise CaseError(f"solver.petsc_options: PETSc refused them ({_petsc_message(error)}); given: "
                             + ", ".join(f"{k}={v!r}" for k, v in (petsc_options or {}).items())) from None
         # the SNES keeps its callbacks where Python's gc cannot see them: bound methods would make
@@ -180,25 +206,23 @@ class NonlinearSolver:
         db = PETSc.Options()
         for key, value in self.options.items():
             db[self.prefix + key] = value
-        self._options_pending = True
+        _published[self.prefix] = list(self.options)
 
     def _check_user_options(self):
         """A case's PETSc option that PETSc never read (misspelt, or for another solver type) is an error."""
         unused = [key for key in self._user_options if petsc_option_used(self.prefix + key) is False]
         self._user_options = []
         if unused:
-            for solver in list(_live):  # the run ends: no solver's options may stay behind ("options left")
-                solver._forget_options()
+            forget_all_options()  # the run ends: no solver's options may stay behind ("options left")
             raise CaseError(f"solver.petsc_options: PETSc never read {', '.join(unused)} (misspelt, or not an "
                             f"option of this solver: {self.options.get('snes_type')}, {self.options.get('ksp_type')}"
                             f", {self.options.get('pc_type')})")
 
     def _forget_options(self):
-        if self._options_pending:
-            db = PETSc.Options()
-            for key in self.options:
-                db.delValue(self.prefix + key)
-            self._options_pending = False
+        keys = _published.pop(self.prefix, ())
+        db = PETSc.Options()
+        for key in keys:
+            db.delValue(self.prefix + key)
 
     def _monitor(self, snes, iteration, fnorm):
         self.residuals.append(fnorm)
@@ -298,24 +322,51 @@ class NonlinearSolver:
             self.w.x.scatter_forward()
             raise SolveError(self.prefix, reason, self.residuals, context,
                              detail=("" if finite else "the iterate is not finite") + reset)
-        if self.options.get("snes_type") == "ksponly" and not self._linear_step_closed():
+        short = self._residual_short()
+        if short:  # PETSc's reason is positive (a small step, a trust region, max_it), the residual is not small
             self.x_start.copy(self.w.x.petsc_vec)
             self.w.x.scatter_forward()
-            raise SolveError(self.prefix, reason, self.residuals, context,
-                             detail="snes_type ksponly: one linear solve left this residual, so the equations "
-                                    "are not linear in the unknowns; use newtonls")
+            raise SolveError(self.prefix, reason, self.residuals, context, detail=short, stalled=True)
         self.x.copy(self.w.x.petsc_vec)
         self.w.x.scatter_forward()
         self.iterations_total += iterations
         log.debug("%s converged (%s) in %d iterations", self.prefix, reason_name(reason), iterations)
         return iterations
 
-    def _linear_step_closed(self):
-        """After a ksponly solve: its final residual meets the SNES tolerances (max(atol, rtol |F_0|))."""
-        if len(self.residuals) < 2:
-            return True  # (PETSc computed no final norm)
+    def _residual_short(self):
+        """After a solve PETSc called converged: why its final residual misses the stated tolerance
+        max(snes_atol, snes_rtol |F_0|) (in a march's step, or its rounding level, :data:`ROUNDING_LEVEL`),
+        or "" when it meets it. The one test of success, whatever the reason: a stalled line search ends as
+        CONVERGED_SNORM_RELATIVE with |F| where it started."""
         rtol, atol = self.snes.getTolerances()[:2]
-        return self.residuals[-1] <= max(atol, rtol * self.residuals[0])
+        if not self.residuals:  # (a norm schedule that computed none: compute it)
+            self.residuals = [self._norm_at(self.x_start)]
+        final = self.residuals[-1]
+        if self.snes.getIterationNumber() > 0 and len(self.residuals) < 2:
+            final = self._norm_at(self.x)
+            self.residuals.append(final)
+        tolerance = max(atol, rtol * self.residuals[0])
+        if final <= tolerance:
+            return ""
+        floor = np.finfo(float).eps * self.A.norm(PETSc.NormType.NORM_INFINITY) * \
+            self.x.norm(PETSc.NormType.NORM_INFINITY)
+        if self.rounding_level_ok and final <= ROUNDING_LEVEL * floor:
+            return ""
+        text = (f"PETSc reported {reason_name(self.snes.getConvergedReason())}, but the residual {final:.3e} is above "
+                f"the tolerance {tolerance:.3e} = max(snes_atol {atol:.1e}, snes_rtol {rtol:.1e} x |F_0| "
+                f"{self.residuals[0]:.3e})")
+        if self.options.get("snes_type") == "ksponly":
+            return text + "; with snes_type ksponly the equations are not linear in the unknowns: use newtonls"
+        if final <= ROUNDING_LEVEL * floor:  # the tolerance is below what this problem's scaling allows
+            return text + (f"; the residual is at its rounding level here (eps |J| |x| = {floor:.1e}): the problem's "
+                           "scaling does not allow this tolerance (a parameter far out of its usual range?); if "
+                           "the state is right, raise solver.petsc_options.snes_atol above it")
+        return text + "; Newton stalled (a line search that cannot descend, or a near-singular Jacobian)"
+
+    def _norm_at(self, x):
+        """|F(x)| with Dirichlet rows as in the solve (leaves ``w`` at x; the caller sets it after)."""
+        self._residual(x, self.b)
+        return self.b.norm()
 
     def linearise(self):
         """Assemble F and its Jacobian at the current ``w`` into ``self.b`` and ``self.A`` (Dirichlet rows

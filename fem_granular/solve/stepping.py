@@ -170,7 +170,7 @@ class TimeStepper:
 
     def restore(self, state):
         self.t, self.step = state["t"], state["step"]
-        self.dt_next, self.dt_previous = state["dt_next"], state["dt_previous"]
+        self.dt_next, self.dt_previous = min(state["dt_next"], self.control.dt_max), state["dt_previous"]
         self.newton_iterations, self.rejected = state["newton_iterations"], state["rejected"]
         self.history.steps_kept = state["steps_kept"]
         self.finished_by = state["finished_by"]
@@ -179,6 +179,7 @@ class TimeStepper:
         if self.finished_by == "on_step":
             return self.t  # restored from a run that its own stop condition ended
         interruptible, self.solver.interruptible = self.solver.interruptible, False  # a step is finished first
+        rounding, self.solver.rounding_level_ok = self.solver.rounding_level_ok, True
         try:
             with stop.SIGNALS:
                 if self.checkpoint is not None:
@@ -189,6 +190,7 @@ class TimeStepper:
             return self.t
         finally:
             self.solver.interruptible = interruptible
+            self.solver.rounding_level_ok = rounding
 
     def _check_progress(self, dt):
         """Stop a march whose dt has collapsed (:data:`TRANSIENT_COLLAPSE`) and stays there."""
@@ -229,7 +231,7 @@ class TimeStepper:
                 self._last_failure = str(error)
                 self.history.rewind()
                 dt *= self.control.cut
-                log.info("step %d at t=%.6g failed (%s): dt cut to %.3g", self.step + 1, self.t, error.reason, dt)
+                log.info("step %d at t=%.6g failed (%s): dt cut to %.3g", self.step + 1, self.t, error.short, dt)
                 if dt < self.control.dt_min:
                     raise SteppingError(f"time step fell below dt_min = {self.control.dt_min:g} at t = {self.t:.6g} "
                                         f"(step {self.step + 1}); last failure: {error}") from error
@@ -330,12 +332,14 @@ def pseudo_transient(solver, history, dt0, tol, dt_max=1e12, max_steps=500, grow
     residual_norm = residual_norm or (lambda: steady_residual_norm(solver, history))
     saved = solver.snes.getTolerances()
     solver.snes.setTolerances(rtol=inner_rtol, atol=0.1 * tol)
+    rounding, solver.rounding_level_ok = solver.rounding_level_ok, True
     try:
         with stop.SIGNALS:
             return _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step,
                                      context_name, field_names)
     finally:
         solver.snes.setTolerances(*saved)
+        solver.rounding_level_ok = rounding
 
 
 def _pseudo_transient(solver, history, dt0, tol, dt_max, max_steps, growth, residual_norm, on_step, context_name,

@@ -24,7 +24,7 @@ from fem_granular.bench import write_rows
 from fem_granular.case import CaseError
 from fem_granular.errors import AdmissibilityError, FemGranularError
 from fem_granular.solve.continuation import ContinuationError
-from fem_granular.solve.snes import SolveError, reason_name
+from fem_granular.solve.snes import SolveError
 from fem_granular.solve.stepping import SteppingError
 
 CONVERGED = "converged"
@@ -85,10 +85,10 @@ def reason_class(error):
     if isinstance(error, CaseError):
         return "refused by the case schema"
     if isinstance(error, SolveError):
-        return f"SNES {reason_name(error.reason)}"
+        return f"SNES {error.short}"
     if isinstance(error, ContinuationError):
         root = root_solve_error(error.__cause__)
-        return "continuation stalled" + (f" (SNES {reason_name(root.reason)})" if root else "")
+        return "continuation stalled" + (f" (SNES {root.short})" if root else "")
     if isinstance(error, SteppingError):
         march = "pseudo-time" if error.pseudo_time else "time stepping"
         return {"stagnated": f"{march}: stagnated", "dt_min": "dt below dt_min",

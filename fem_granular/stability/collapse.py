@@ -20,7 +20,6 @@ import math
 
 from fem_granular.case import CaseError, validate_case
 from fem_granular.scenes.collapse.scene import CollapseRun
-from fem_granular.solve.snes import reason_name
 from fem_granular.stability import (
     Axis,
     CheckError,
@@ -60,7 +59,7 @@ def solve_point(raw):
     case = validate_case(raw)
     run = CollapseRun(case).run()
     last = run.rows[-1]
-    t_end = case.t_end()
+    t_end = case.end_time()
     if run.t_stop is None and last["t"] < t_end * (1 - 1e-9):
         raise CheckError("stopped short", f"the run stopped at t = {last['t']:.4g} of t_end = {t_end:g} after "
                                           f"{run.stepper.step} steps (time.max_steps; {run.stepper.rejected} "
@@ -85,7 +84,7 @@ def reason_of(error):
     text = str(error)
     if "time step collapsed" in text:
         root = root_solve_error(error)
-        return "dt below dt_min" + (f" (SNES {reason_name(root.reason)})" if root else "")
+        return "dt below dt_min" + (f" (SNES {root.short})" if root else "")
     for phrase, reason in _SCENE_REASONS:
         if phrase in text:
             return reason

@@ -25,7 +25,6 @@ from mpi4py import MPI
 
 from fem_granular.case import load_case
 from fem_granular.scenes.vibrocell.scene import check_admissible, diagnostics, solve_steady
-from fem_granular.solve.snes import reason_name
 from fem_granular.solve.stepping import SteppingError
 from fem_granular.stability import Axis, CheckError, StabilityMap, compute_map, root_solve_error, write_outputs
 
@@ -107,13 +106,15 @@ def reason_of(error):
         if "is not positive" in text:
             return "inadmissible: phi <= 0 (linear unknown)" if "phi = " in text.split("is not positive")[0] \
                 else "inadmissible: Theta <= 0 (linear unknown)"
+        if "no volume fraction" in text:
+            return "inadmissible: phi > 1 (diverged past packing)"
         if "packing limit" in text:
             return "inadmissible: phi >= 0.635 (packed bed)"
     if isinstance(error, ResidualFloorError):
         return "pseudo-time: residual floor at dt_max"
     if isinstance(error, SteppingError) and "dt fell below" in text:
         root = root_solve_error(error)
-        return "pseudo-time: dt collapsed" + (f" (SNES {reason_name(root.reason)})" if root else "")
+        return "pseudo-time: dt collapsed" + (f" (SNES {root.short})" if root else "")
     return None
 
 

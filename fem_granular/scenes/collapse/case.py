@@ -271,5 +271,6 @@ class Case(Strict):
         band = self.mesh.band or min(a, 1.0) + 0.1
         return width, height, min(band, height)
 
-    def t_end(self):
+    def end_time(self):
+        """Where the time loop ends (a restart may not start after it)."""
         return self.time.t_end or default_t_end(self.physics.aspect_ratio)

@@ -225,7 +225,7 @@ def run_depth_averaged(case, widenings=3):
     for attempt in range(widenings + 1):
         model = depth_averaged.from_case(case, case.depth_averaged_cells, width)
         try:
-            return model.run(t_end=case.t_end(), arrest_energy=case.time.arrest_energy,
+            return model.run(t_end=case.end_time(), arrest_energy=case.time.arrest_energy,
                              arrest_after=case.time.arrest_after, front_thickness=case.diagnostics.front_thickness)
         except depth_averaged.BoxTooSmall:
             if attempt == widenings:

@@ -118,7 +118,7 @@ class CollapseRun:
                               target_iterations=tm.target_iterations)
         cfl = (lambda: tm.cfl * pb.h_min / max(pb.speed_max(), 1e-12)) if tm.cfl > 0 else None
         progress = Progress(log, "collapse", every=max(1, int(0.1 / tm.dt_max)))
-        self.stepper = TimeStepper(pb.solver, pb.history, control, tm.scheme, t_end=case.t_end(),
+        self.stepper = TimeStepper(pb.solver, pb.history, control, tm.scheme, t_end=case.end_time(),
                                    on_step=self.on_step, cfl_cap=cfl, progress=progress, max_steps=tm.max_steps,
                                    checkpoint=self.checkpoint)
         if self.checkpoint is not None and self.checkpoint.resuming:

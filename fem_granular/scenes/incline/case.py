@@ -5,7 +5,7 @@ import typing
 from types import SimpleNamespace
 from typing import Literal, Optional
 
-from pydantic import model_validator
+from pydantic import ValidationError, model_validator
 
 from fem_granular.case.blocks import OutputBlock, SolverBlock, Strict, key
 
@@ -103,10 +103,19 @@ class Case(Strict):
     @model_validator(mode="after")
     def _figure_consistent(self):
         if self.figure is not None:
-            base = getattr(self.physics, self.figure.vary)
+            vary = self.figure.vary
+            base = getattr(self.physics, vary)
+            for i, value in enumerate(self.figure.values):  # each value is a physics.<vary> of its own solve
+                try:
+                    setattr(self.physics.model_copy(), vary, value)
+                except ValidationError as error:
+                    reason = error.errors()[0]["msg"].removeprefix("Value error, ")
+                    raise ValueError(f"figure.values item {i} = {value}: {reason} (the bounds of physics.{vary})") \
+                        from None
             if not any(abs(v - base) < 1e-12 for v in self.figure.values):
-                raise ValueError(f"figure.values {self.figure.values} must contain physics.{self.figure.vary} = {base} "
-                                 "(its solve is the summary's headline point)")
+                raise ValueError(f"figure.values {self.figure.values} must contain physics.{vary} = {base} (its solve "
+                                 f"is the summary's headline point): to change physics.{vary}, set figure.values "
+                                 f"with it, e.g. --set 'figure.values=[{base}]'")
             if self.figure.vary == "varsigma_prime" and self.physics.model != "first_order":
                 raise ValueError("figure.vary = varsigma_prime needs physics.model = first_order "
                                  "(varsigma' enters only the e equation)")

@@ -21,6 +21,19 @@ def interval_mesh(cells, comm=MPI.COMM_WORLD):
     return mesh.create_interval(comm, cells, [0.0, 1.0])
 
 
+ATOL_PER_CELL = 1e-11
+"""The incline's default snes_atol is this times the cell count. A converged solve ends at the round-off
+floor of |F|, which grows with the cells: 2.2e-11 to 7e-11 at 200 P2 cells and 8.9e-10 at 2000 in the
+bundled cases, about 30 times below this; Newton's last step lands there in any case (2e-7 -> 2.5e-11)."""
+
+
+def solver_defaults(cells):
+    """The incline's SNES tolerances under the case's own options: an absolute tolerance a converged solve
+    can meet (the shared default 1e-12 is below the round-off floor, so a converged solve would fail the
+    residual test), rtol 1e-12 so that Newton goes on to it."""
+    return {"snes_atol": ATOL_PER_CELL * cells, "snes_rtol": 1e-12}
+
+
 class InclineProblem:
     """One model of the incline system on one mesh: its unknown ``w``, forms and SNES solver.
 
@@ -58,7 +71,8 @@ class InclineProblem:
         for i, name in enumerate(self.names):
             dofs = fem.locate_dofs_topological(self.W.sub(i), 0, plane)
             self.bcs.append(fem.dirichletbc(self.plane_values[name], dofs, self.W.sub(i)))
-        self.solver = NonlinearSolver(F, self.w, self.bcs, name=f"incline_{model}_", petsc_options=petsc_options)
+        options = {**solver_defaults(msh.topology.index_map(1).size_global), **(petsc_options or {})}
+        self.solver = NonlinearSolver(F, self.w, self.bcs, name=f"incline_{model}_", petsc_options=options)
         # Compiled once: the scalar spaces of each field and the boundary-slope functionals of T.
         self.subspaces = [self.W.sub(i).collapse() for i in range(len(self.names))]
         self.slope_forms = None

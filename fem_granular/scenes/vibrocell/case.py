@@ -81,10 +81,10 @@ class Steady(Strict):
     dt_max: float = key(1e8, "largest pseudo-time step", "sqrt(d/g)", gt=0)
     tol: float = key(1e-8, "stop when the steady residual norm falls below tol times the grain mass (about 1e-8 "
                      "of the base input, docs/vibrocell.md §4.5; tighter tolerances reach the round-off floor of 2D "
-                     "cells)", "1", gt=0)
+                     "cells; at the largest allowed, 1e-5, the column's phi peak moves 5e-5)", "1", gt=0, le=1e-5)
     max_steps: int = key(2000, "give up after this many pseudo-time steps", "1", ge=1)
     inner_rtol: float = key(1e-9, "relative Newton tolerance of each pseudo-time step (the grain count is "
-                            "conserved to about this)", "1", gt=0, lt=1)
+                            "conserved to about this; at the largest allowed, 1e-4, to 5e-6)", "1", gt=0, le=1e-4)
 
 
 class Numerics(Strict):
@@ -166,6 +166,11 @@ class Case(Strict):
 
     @model_validator(mode="after")
     def _consistent(self):
+        if self.transient.dt > self.transient.dt_max:
+            raise ValueError(f"transient.dt = {self.transient.dt:g} must be <= transient.dt_max = "
+                             f"{self.transient.dt_max:g}")
+        if self.steady.dt0 > self.steady.dt_max:
+            raise ValueError(f"steady.dt0 = {self.steady.dt0:g} must be <= steady.dt_max = {self.steady.dt_max:g}")
         f = self.figure
         if f.closures and self.physics.closure not in f.closures:
             raise ValueError(f"figure.closures {f.closures} must include physics.closure = {self.physics.closure!r}")
@@ -204,6 +209,10 @@ class Case(Strict):
             return self.cell.dimension
         elastic = self.walls.e_wall_left == 1 and self.walls.e_wall_right == 1
         return 1 if elastic and not self.figure.delta_e else 2
+
+    def end_time(self):
+        """Where a transient run's time loop ends (a restart may not start after it); None when steady."""
+        return self.transient.t_end if self.mode == "transient" else None
 
     @property
     def column_load(self):

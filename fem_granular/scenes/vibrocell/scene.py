@@ -8,7 +8,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from fem_granular.errors import AdmissibilityError
+from fem_granular.errors import AdmissibilityError, ConservationError
 from fem_granular.output.log import Progress
 from fem_granular.output.profiles import LineProfile, gather_nodal
 from fem_granular.output.sampling import sample
@@ -75,6 +75,10 @@ def inadmissibility(problem, positivity_only=False):
         return None
     l_max, where = _extreme(problem, 0, largest=True)
     phi_max = float(problem.density(l_max))
+    if not phi_max <= 1.0:  # (no volume fraction at all: no bed packs beyond 0.74)
+        return (f"phi = {phi_max:.4g} at {where} exceeds 1, so it is no volume fraction: the iterate ran past the "
+                f"packing limit {PHI_CAP} and diverged, it is not a packed bed; whether and where the bed packs, a "
+                "run in physical time (mode: transient) shows")
     if not phi_max < PHI_CAP:
         return (f"phi = {phi_max:.4g} at {where} reaches the packing limit {PHI_CAP} of the radial "
                 f"distribution function (random close packing 0.64): the bed has packed and the kinetic-theory "
@@ -275,9 +279,31 @@ def solve_family(case, comm, on_member=None):
     return members
 
 
+BALANCE_LIMIT = 1e-4
+"""Largest relative mass error, and energy-balance residual of a steady state, a run may report. At the
+loosest tolerances the schema allows (steady.tol 1e-5, inner_rtol 1e-4) the 1D column gives 1.0e-5 and
+5e-6; at the defaults 9e-9 and 3e-10 (docs/vibrocell.md §4.5)."""
+
+
+def check_balances(problem, diag, label):
+    """Raise ConservationError when the state fails its own balances: the grain mass against the case's
+    (every run), and for a steady state the energy balance base input = wall losses + dissipation +
+    pressure work."""
+    checks = [("mass_error", diag["mass_error"], "the grain mass")]
+    if problem.case.mode == "steady" and diag["energy_balance_residual"] is not None:
+        checks.append(("energy_balance_residual", diag["energy_balance_residual"], "the energy balance"))
+    for name, value, what in checks:
+        if not abs(value) <= BALANCE_LIMIT:
+            raise ConservationError(f"{label}: {what} is off by {value:.3g} ({name}; at most {BALANCE_LIMIT:g}): the "
+                                    "state is not a converged solution (tighten steady.tol or steady.inner_rtol, or "
+                                    "see the solver's residuals with output.log_level DEBUG)", check=name,
+                                    value=float(value), limit=BALANCE_LIMIT)
+
+
 def evaluate(problem):
     check_admissible(problem, f"{problem.case.physics.closure}")
     diag = diagnostics(problem)
+    check_balances(problem, diag, f"{problem.case.physics.closure}")
     roll, psi = {}, None
     if problem.gdim == 2:
         from fem_granular.scenes.vibrocell.roll import roll_diagnostics, streamfunction
