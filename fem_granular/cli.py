@@ -45,8 +45,29 @@ def _positive_int(text):
     return value
 
 
+class _Version(argparse.Action):
+    """--version: fem_granular's version and git revision, and the versions of what it runs on."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print the versions and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import dolfinx
+        from petsc4py import PETSc
+
+        import fem_granular
+        from fem_granular.output.provenance import git_revision
+
+        petsc = ".".join(str(v) for v in PETSc.Sys.getVersion())
+        mpi = " ".join(MPI.Get_library_version().split()[:3])
+        _print0(f"fem-granular {fem_granular.__version__} (git {git_revision()}), dolfinx {dolfinx.__version__}, "
+                f"PETSc {petsc}, {mpi}, Python {sys.version.split()[0]}")
+        parser.exit()
+
+
 def _parser():
     parser = argparse.ArgumentParser(prog="fem-granular", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action=_Version)
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a case file")
@@ -67,7 +88,12 @@ def _parser():
     validate.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validate.add_argument("--max-dofs", type=_positive_int, default=None, metavar="N", help="as for run")
 
-    sub.add_parser("schema", help="print the JSON Schema of case files")
+    schema = sub.add_parser("schema", help="list a scene's case keys (key, type, default, bounds, unit, meaning), or "
+                                           "print the JSON Schema of case files")
+    schema.add_argument("scene", nargs="?", choices=sorted(scene_models()),
+                        help="the scene whose keys to list (without: the JSON Schema of every scene)")
+    schema.add_argument("--json", action="store_true", help="the scene's JSON Schema instead of the listing")
+    schema.add_argument("--markdown", action="store_true", help="the listing as a Markdown table (the manual's)")
 
     sweep = sub.add_parser("sweep", help="run a case over a grid of values: one folder per point, one CSV/PNG")
     sweep.add_argument("case")
@@ -79,9 +105,14 @@ def _parser():
     sweep.add_argument("--restart", metavar="DIR",
                        help="continue a stopped sweep (DIR or DIR.partial): points finished with the same case are "
                             "kept, a stopped point resumes from its checkpoint, the others run")
+    sweep.add_argument("--ranks-per-point", type=_positive_int, default=None, metavar="K",
+                       help="under mpirun -n N: run N/K points at a time, each on K ranks (default: every point on "
+                            "all N), the largest first as groups become free; the results are those of a serial "
+                            "sweep")
     bench = sub.add_parser("bench", help="work-precision benchmark of a scene against its peer solver")
-    bench.add_argument("scene", choices=[*with_bench(), "scaling"],
-                       help="a scene's work-precision bench, or scaling: the cost against the dofs of each solver path")
+    bench.add_argument("scene", choices=[*with_bench(), "scaling", "sweep"],
+                       help="a scene's work-precision bench; scaling: the cost against the dofs of each solver path; "
+                            "sweep: a sweep serial, on 2 ranks a point and 2 points at a time")
     bench.add_argument("--quick", action="store_true", help="fewer sizes and repeats (for CI)")
     bench.add_argument("--output", "-o", help="report folder (default bench/out/<scene>)")
     bench.add_argument("--from", dest="source", help="collapse: read finished runs from this folder (a sweep's)")
@@ -93,6 +124,10 @@ def _parser():
     stability.add_argument("scene", choices=with_stability())
     stability.add_argument("--quick", action="store_true", help="a coarse grid (for CI)")
     stability.add_argument("--output", "-o", help="report folder (default bench/out/stability/<scene>)")
+    for parser_ in (bench, stability):
+        parser_.add_argument("--ranks-per-point", type=_positive_int, default=None, metavar="K",
+                             help="under mpirun -n N: N/K points at a time, each on K ranks (the map's points; for "
+                                  "bench, the collapse gate's runs only)")
     return parser
 
 
@@ -131,12 +166,17 @@ def cmd_validate(args):
 
 
 def cmd_schema(args):
+    from fem_granular.case.listing import markdown_table, text_listing
+
     models = scene_models()
-    schema = {
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "fem_granular case file",
-        "oneOf": [model.model_json_schema() for model in models.values()],
-    }
+    if args.scene and not args.json:
+        model = models[args.scene]
+        _print0(markdown_table(model) if args.markdown else text_listing(model))
+        return 0
+    alternatives = [{**model.model_json_schema(), "title": f"{name} case"} for name, model in models.items()
+                    if args.scene in (None, name)]
+    schema = {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": "fem_granular case file",
+              **({"oneOf": alternatives} if len(alternatives) > 1 else alternatives[0])}
     _print0(json.dumps(schema, indent=2))
     return 0
 
@@ -185,8 +225,13 @@ def cmd_sweep(args):
         case, raw_point = load_case(args.case, [*args.set, *assignments])  # every point validated first
         coords = dict(zip([k for k, _, _ in axes], combo))
         points.append((point_name(coords), coords, case, raw_point))
-    for _, _, case, _ in points:  # every point refused or accepted before the first runs
-        preflight(case, args.max_dofs)
+    from fem_granular.output.log import format_seconds
+    from fem_granular.parallel import Groups
+
+    groups = Groups(args.ranks_per_point)
+    sizes = {}
+    for name, _, case, _ in points:  # every point refused or accepted before the first runs
+        sizes[name] = preflight(case, args.max_dofs, ranks=groups.comm.size, share=groups.per_node)["dofs"]
     names = [name for name, _, _, _ in points]
     if len(set(names)) != len(names):
         twice = next(name for name in names if names.count(name) > 1)
@@ -201,29 +246,45 @@ def cmd_sweep(args):
     else:
         sweep_dir = RunDirectory(_output_dir(base, args.case, args.output), protect=(args.case,))
     root = sweep_dir.final
-    rows = []
-    failed = 0
     from fem_granular.solve import stop
 
-    for name, coords, case, raw_point in points:
+    def work(point, comm):
         # the CLI holds the stop flag over the whole sweep (main), so a signal during one point is not
-        # forgotten by the next: the sweep stops at this point, or before the next one starts
-        code, summary = _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting=bool(args.restart))
-        if code == EXIT_INTERRUPTED or stop.pending(MPI.COMM_WORLD) is not None:
-            command = shlex.join(["fem-granular", "sweep", str(args.case),
-                                  *[part for grid in args.grid for part in ("--grid", grid)],
-                                  *[part for item in args.set for part in ("--set", item)],
-                                  "--restart", str(sweep_dir.staging)])
-            where = f"at point {name}" if code == EXIT_INTERRUPTED else f"after point {name}"
-            sweep_dir.interrupted(f"Interrupted ({stop.SIGNALS.received or 'signal'}) {where}.\nResume the sweep "
-                                  f"with:\n  {command}\n")
-            _print0(f"sweep stopped {where}; resume the sweep with:\n  {command}", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        row = {**coords, "status": "ok" if code == 0 else "failed"}
+        # forgotten by the next: the group stops at this point, or before its next one starts
+        name, coords, case, raw_point = point
+        code, summary = _sweep_point(sweep_dir, name, coords, case, raw_point, args, bool(args.restart), groups)
+        stopped = code == EXIT_INTERRUPTED or stop.pending(comm) is not None
+        row = {**coords, "status": "ok" if code == 0 else "stopped" if code == EXIT_INTERRUPTED else "failed"}
         if summary:
             row.update({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
-        rows.append(row)
-        failed += code != 0
+        return row, stopped
+
+    def progress(done, running, left, eta):
+        _print0(f"sweep: {done} of {len(points)} points done, {running} running, {left} left, ETA "
+                f"{format_seconds(eta)}", file=sys.stderr)
+
+    try:
+        results = groups.map(points, work, cost=lambda point: sizes[point[0]], stop=lambda result: result[1],
+                             progress=progress)
+    finally:
+        groups.free()
+    stopped = MPI.COMM_WORLD.bcast(None if results is None else
+                                   (len(results) < len(points) or any(s for _, (_, s) in results)), root=0)
+    command = shlex.join(["fem-granular", "sweep", str(args.case),
+                          *[part for grid in args.grid for part in ("--grid", grid)],
+                          *[part for item in args.set for part in ("--set", item)],
+                          *(["--ranks-per-point", str(args.ranks_per_point)] if args.ranks_per_point else []),
+                          "--restart", str(sweep_dir.staging)])
+    if stopped:
+        done = 0 if results is None else sum(row["status"] == "ok" for _, (row, _) in results)
+        done = MPI.COMM_WORLD.bcast(done, root=0)
+        sweep_dir.interrupted(f"Interrupted ({stop.SIGNALS.received or 'signal'}) with {done} of {len(points)} "
+                              f"points done.\nResume the sweep with:\n  {command}\n")
+        _print0(f"sweep stopped ({done} of {len(points)} points done); resume the sweep with:\n  {command}",
+                file=sys.stderr)
+        return EXIT_INTERRUPTED
+    rows = MPI.COMM_WORLD.bcast(None if results is None else [row for _, (row, _) in results], root=0)
+    failed = sum(row["status"] != "ok" for row in rows)
     keys = list(dict.fromkeys(k for row in rows for k in row))
     sweep_dir.write_csv("sweep.csv", {k: [row.get(k, "") for row in rows] for k in keys})
     if base.output.plots and MPI.COMM_WORLD.rank == 0:
@@ -234,16 +295,14 @@ def cmd_sweep(args):
         numeric_axis = all(isinstance(row[first], (int, float)) for row in ok)
         scalars = [k for k in keys if k not in [a for a, _, _ in axes] and k not in ("status",)
                    and not k.endswith(("wall_s", "dofs", "cells", "degree")) and k != "newton_iterations"]
+        second = axes[1][0] if len(axes) > 1 else None  # one line per value of the second axis, labelled
         if ok and numeric_axis and scalars:
             scalar_chart(sweep_dir.path("sweep.png"), [row[first] for row in ok], first,
                          {k: [row.get(k, float("nan")) for row in ok] for k in scalars[:12]},
-                         title=f"{base.scene} sweep ({len(ok)} of {len(rows)} points)")
+                         title=f"{base.scene} sweep ({len(ok)} of {len(rows)} points)",
+                         curves=[row[second] for row in ok] if second else None, curve_label=second or "")
     if failed:  # the sweep is not done: it stays DIR.partial (sweep.csv says which points), resumable
         names = [name for (name, _, _, _), row in zip(points, rows) if row["status"] != "ok"]
-        command = shlex.join(["fem-granular", "sweep", str(args.case),
-                              *[part for grid in args.grid for part in ("--grid", grid)],
-                              *[part for item in args.set for part in ("--set", item)],
-                              "--restart", str(sweep_dir.staging)])
         sweep_dir.fail(RuntimeError(f"{failed} of {len(rows)} points failed ({', '.join(names)}); their folders "
                                     f"hold FAILED.txt. Run them again with:\n  {command}"))
         _print0(f"sweep: {failed} of {len(rows)} points failed; results in {sweep_dir.staging}", file=sys.stderr)
@@ -254,31 +313,34 @@ def cmd_sweep(args):
     return 0
 
 
-def _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting):
-    """One sweep point: kept when a restart finds it finished with the same case, resumed from its
-    checkpoint when it was stopped, else run."""
+def _sweep_point(sweep_dir, name, coords, case, raw_point, args, restarting, groups):
+    """One sweep point on its group's communicator: kept when a restart finds it finished with the same
+    case, resumed from its checkpoint when it was stopped, else run."""
     from fem_granular.case.blocks import RESULT_NEUTRAL
     from fem_granular.solve.checkpoint import CheckpointError, check_restart, differences_from
 
     final, partial = sweep_dir.path(name), sweep_dir.path(name + ".partial")
     extra = {"sweep_point": coords}
+    comm = groups.comm
+    say = (lambda text: print(text, file=sys.stderr, flush=True)) if comm.rank == 0 else (lambda text: None)
+    on_group = {"comm": comm, "share": groups.per_node, "max_dofs": args.max_dofs}
     if restarting:
         done = final / "summary.json"
         if done.exists():  # kept only when nothing that shapes the result differs (not even the end time)
             summary = json.loads(done.read_text())
             if not differences_from(summary.get("case", {}), case, RESULT_NEUTRAL):
-                _print0(f"sweep: {name} kept (finished with the same case)", file=sys.stderr)
+                say(f"sweep: {name} kept (finished with the same case)")
                 return 0, summary
         if (partial / "checkpoint").is_dir():
             try:
                 check_restart(partial, case)
             except CheckpointError as error:
-                _print0(f"sweep: {name} runs again: {error}", file=sys.stderr)
+                say(f"sweep: {name} runs again: {error}")
             else:
-                _print0(f"sweep: {name} resumes from {partial}", file=sys.stderr)
+                say(f"sweep: {name} resumes from {partial}")
                 return run_case(case, raw_point, args.case, final, extra=extra, resume_from=partial,
-                                overrides=args.set, max_dofs=args.max_dofs)
-    return run_case(case, raw_point, args.case, final, extra=extra, max_dofs=args.max_dofs)
+                                overrides=args.set, **on_group)
+    return run_case(case, raw_point, args.case, final, extra=extra, **on_group)
 
 
 def _report(args, default, work):
@@ -313,6 +375,13 @@ def cmd_bench(args):
     extra = {key: value for key, value in (("source", args.source), ("which", args.gate)) if value}
     if extra and args.scene != "collapse":
         raise CaseError(f"bench --from/--gate: only the collapse has a sweep over a to read, not {args.scene}")
+    if args.ranks_per_point is not None:
+        if not args.gate:
+            raise CaseError("bench --ranks-per-point: only with --gate (the collapse gate's runs); a work-precision "
+                            "bench times its runs, and runs side by side would share the cores")
+        from fem_granular.parallel import Groups
+
+        extra["groups"] = Groups(args.ranks_per_point)
     result, out = _report(args, Path("bench") / "out" / args.scene,
                           lambda folder: module.run(folder, quick=args.quick,
                                                     log=lambda line: _print0(line, file=sys.stderr), **extra))
@@ -328,10 +397,13 @@ def cmd_stability(args):
     from fem_granular.output.log import setup_logging
 
     setup_logging("ERROR")  # each failed point is reported in the map, not logged as an error
+    from fem_granular.parallel import Groups
+
     module = importlib.import_module(f"fem_granular.stability.{args.scene}")
+    groups = Groups(args.ranks_per_point)
     _, out = _report(args, Path("bench") / "out" / "stability" / args.scene,
                      lambda folder: module.run(folder, quick=args.quick,
-                                               log=lambda line: _print0(line, file=sys.stderr)))
+                                               log=lambda line: _print0(line, file=sys.stderr), groups=groups))
     _print0(f"stability: report in {out / 'report.md'}", file=sys.stderr)
     return 0
 
@@ -397,9 +469,9 @@ def main(argv=None):
     agree = comm.Dup() if comm.size > 1 else comm  # the final agreement's own communicator: it cannot match
     try:                                           # a collective that another rank is still waiting in
         _check_text(sys.argv[1:] if argv is None else argv)
-        from fem_granular.solve import stop  # (dolfinx and PETSc load here, after the arguments are checked)
-
         if args.command in HOLDS_STOP_FLAG:
+            from fem_granular.solve import stop  # (dolfinx and PETSc load here, after the arguments are checked)
+
             with stop.SIGNALS:
                 code, message = COMMANDS[args.command](args), None
                 if code == 0 and stop.SIGNALS.received:  # (it came after the last step: nothing was left to stop)
@@ -411,6 +483,11 @@ def main(argv=None):
         code, message = EXIT_BAD_CASE, f"fem-granular: error: {_one_line(error)}"
     except KeyboardInterrupt:
         code, message = EXIT_INTERRUPTED, f"fem-granular: interrupted (SIGINT) during '{args.command}'; nothing kept"
+    except BrokenPipeError:  # (the reader of stdout went away: `fem-granular schema collapse | head`)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code, message = 0, None
     except Exception:  # a bug: the traceback, and no rank left waiting for this one
         traceback.print_exc()
         sys.stderr.flush()

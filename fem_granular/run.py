@@ -64,21 +64,25 @@ def check_environment():
                                   "set XDG_CONFIG_HOME (or HOME) to a folder") from None
 
 
-def preflight(case, max_dofs=None):
+def preflight(case, max_dofs=None, ranks=None, share=1):
     """What a run is refused for (CaseError) beyond the schema, checked before anything is written:
-    the environment, its estimated size against ``max_dofs`` and the machine (``case.size``), and
-    its PETSc options."""
-    from fem_granular.case.size import check_size
+    the environment, its estimated size against ``max_dofs`` and the machine (``case.size``, on
+    ``ranks``, default all, with 1/``share`` of the node's memory: the part of one of ``share`` runs
+    side by side), and its PETSc options. Returns the size estimate."""
+    from fem_granular.case.size import check_size, physical_memory
 
     check_environment()
-    check_size(case, max_dofs=max_dofs, ranks=MPI.COMM_WORLD.size)
+    memory = physical_memory() / share if share > 1 and physical_memory() else None
+    size = check_size(case, max_dofs=max_dofs, ranks=ranks or MPI.COMM_WORLD.size, memory=memory)
     if case.solver.petsc_options:  # (PETSc is loaded only to read them)
         from fem_granular.solve.snes import check_petsc_options
 
         check_petsc_options(case.solver.petsc_options)
+    return size
 
 
-def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=(), max_dofs=None):
+def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overrides=(), max_dofs=None, comm=None,
+             share=1):
     """Run one validated case into ``out_dir``; returns (exit code, summary or None).
 
     A case :func:`preflight` refuses and an output folder that may not be written are refused
@@ -86,13 +90,14 @@ def run_case(case, raw, case_path, out_dir, extra=None, resume_from=None, overri
 
     ``resume_from``: a run folder whose last checkpoint the run continues from (checked by
     ``checkpoint.check_restart``); ``overrides`` (the --set values) go into the resume command
-    printed when the run is interrupted.
+    printed when the run is interrupted. ``comm`` (default COMM_WORLD): the ranks that run it, a
+    sweep's group; ``share``: runs side by side on a node (the size guard gives each its part).
     """
     from fem_granular.output.run_dir import RunDirectory
     from fem_granular.solve import stop as stop_signals
 
-    comm = MPI.COMM_WORLD
-    preflight(case, max_dofs)
+    comm = comm or MPI.COMM_WORLD
+    preflight(case, max_dofs, ranks=comm.size, share=share)
     before = stop_signals.pending(comm)
     if before is not None:  # (a sweep or a script holding the stop flag: nothing is started after a signal)
         log.warning("%s received before %s started: not started, nothing written", before, out_dir)
@@ -116,7 +121,7 @@ def _run_in(run_dir, case, raw, case_path, out_dir, extra, overrides):
     t0 = time.perf_counter()
     try:
         with stop_signals.SIGNALS:
-            setup_logging(case.output.log_level, run_dir.path("run.log"))
+            setup_logging(case.output.log_level, run_dir.path("run.log"), comm)
             scene = get_scene(case.scene)
             log.info("fem-granular %s: %s -> %s (%d rank%s)", case.scene, case_path, out_dir, comm.size,
                      "" if comm.size == 1 else "s")
@@ -200,7 +205,9 @@ def load(source, overrides=None):
     elif overrides is not None and not (isinstance(overrides, (list, tuple)) and
                                         all(isinstance(item, str) for item in overrides)):
         raise CaseError(f"overrides = {overrides!r}: a dict {{key: value}} or a list of 'KEY=VALUE' strings")
-    case, _ = (case_from_dict if isinstance(source, dict) else load_case)(source, overrides or ())
+    case, raw = (case_from_dict if isinstance(source, dict) else load_case)(source, overrides or ())
+    case._origin = {"case_file": "(dict)" if isinstance(source, dict) else str(source),
+                    "overrides": list(overrides or ()), "raw": raw}
     return case
 
 
@@ -213,13 +220,15 @@ def _yaml_value(value):
 def run(case, out_dir, max_dofs=None):
     """Run a case (from :func:`load`, or a case file's path or a dict to load) into ``out_dir``;
     returns a Result. A bad case raises CaseError before anything is written."""
-    case_file = str(case) if isinstance(case, (str, Path)) else "(python)"
     if isinstance(case, (str, Path, dict)):
         case = load(case)
+    origin = case._origin or {"case_file": "(python: a case model)", "overrides": [],
+                              "raw": case.model_dump(mode="json")}
     from fem_granular.output.fields import collect_fields  # (dolfinx: only when a run starts)
 
     with collect_fields() as files:
-        code, summary = run_case(case, case.model_dump(mode="json"), case_file, Path(out_dir), max_dofs=max_dofs)
+        code, summary = run_case(case, origin["raw"], origin["case_file"], Path(out_dir), max_dofs=max_dofs,
+                                 overrides=origin["overrides"])
     out = Path(out_dir)
     fields = {} if code else {(name if stem == "fields" else f"{stem}/{name}"): f
                               for stem, functions in files.items() for name, f in functions.items()}

@@ -152,3 +152,65 @@ def test_python_m_and_console_script_agree(cli):
     if exe is not None:  # the trixie check runs the package in place, where no script is installed
         a = subprocess.run([exe, "schema"], capture_output=True, text=True)
         assert a.returncode == 0 and a.stdout == cli(["schema"]).stdout
+
+
+# ---- what a new user meets ------------------------------------------------------------------------
+
+@pytest.mark.parametrize("scene", ["incline", "vibrocell", "collapse"])
+def test_schema_lists_a_scenes_keys_readably(cli, scene):
+    from fem_granular.case import scene_models
+    from fem_granular.case.listing import key_rows
+
+    result = cli(["schema", scene])
+    assert result.returncode == 0, result.stderr
+    rows = key_rows(scene_models()[scene])
+    assert len(rows) > 20 and all(row["key"] in result.stdout for row in rows)
+    assert "default" in result.stdout and not result.stdout.lstrip().startswith("{")
+    titles = [alt["title"] for alt in json.loads(cli(["schema"]).stdout)["oneOf"]]
+    assert titles == ["incline case", "vibrocell case", "collapse case"]
+
+
+def test_the_manuals_key_tables_are_the_schemas():
+    """docs/<scene>.md's key tables are generated (scripts/key_tables.py): they hold every key, as the schema has it."""
+    from pathlib import Path
+
+    from fem_granular.case import scene_models
+    from fem_granular.case.listing import markdown_table, refresh
+
+    models = scene_models()
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    for scene, model in models.items():
+        text = (docs / f"{scene}.md").read_text()
+        assert f"<!-- keys: {scene} " in text and markdown_table(model) in text, scene
+        assert refresh(text, models) == text, f"docs/{scene}.md: run python scripts/key_tables.py"
+
+
+def test_version_names_what_it_runs_on(cli):
+    result = cli(["--version"])
+    assert result.returncode == 0 and result.stdout.startswith("fem-granular ")
+    assert "dolfinx" in result.stdout and "PETSc" in result.stdout and "Python" in result.stdout
+
+
+def test_a_collapse_run_shows_its_progress_and_ends_with_its_headline(cli, tmp_path):
+    result = cli(["run", CASES / "collapse" / "a1.yaml", "--set", "h_over_d=1.75", "--set", "t_end=0.3", "--set",
+                  "plots=false", "-o", tmp_path / "r"])
+    assert result.returncode == 0, result.stderr
+    progress = [line for line in result.stderr.splitlines() if "collapse step" in line]
+    assert progress and all("t=" in line and "/0.3" in line and "%" in line for line in progress)
+    assert any("left~" in line for line in progress)
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert f"runout {summary['runout']:.4g} r0" in result.stderr and "final height" in result.stderr
+    assert "(1 rank)" in result.stderr
+
+
+def test_the_python_api_keeps_the_case_file_and_its_overrides(tmp_path):
+    from fem_granular.run import load, run
+
+    case = load(CASES / "incline" / "single_first_order.yaml", {"sigma": 0.85})
+    result = run(case, tmp_path / "r")
+    assert result.code == 0
+    summary = result.summary
+    assert summary["case_file"].endswith("single_first_order.yaml")
+    given = yaml.safe_load((CASES / "incline" / "single_first_order.yaml").read_text())
+    given["physics"]["sigma"] = 0.85
+    assert summary["case_as_given"] == given  # (the file with the override, not the resolved case)

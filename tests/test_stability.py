@@ -26,7 +26,7 @@ def _rows(path):
 
 
 def test_framework_records_failures_by_class_and_writes_csv_png_report(tmp_path):
-    def point(x, y, variant):
+    def point(x, y, variant, comm=None):
         if variant == "b" and x > 1:
             raise SolveError("demo_", -6, [1.0, 0.5, 0.7], {"x": x})
         if y > 1:

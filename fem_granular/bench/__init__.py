@@ -8,6 +8,7 @@ subprocesses side by side), the cheapest run meeting an accuracy target and the 
 import csv
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -94,6 +95,21 @@ def breakdown_line(b, wall=None):
                                f"in {b['solves']} solves")
 
 
+def launcher(ranks):
+    """``mpirun -n RANKS`` of this interpreter's MPI: the venv's MPICH beside it, else the one on PATH
+    (Debian's Open MPI, which needs leave to run as root and to place more ranks than cores)."""
+    beside = Path(sys.executable).with_name("mpirun")
+    mpirun = str(beside) if beside.exists() else shutil.which("mpirun") or "mpirun"
+    version = subprocess.run([mpirun, "--version"], capture_output=True, text=True).stdout
+    extra = ["--allow-run-as-root", "--oversubscribe"] if "Open MPI" in version or "prte" in version.lower() else []
+    return [mpirun, *extra, "-n", str(ranks)]
+
+
+def launcher_env():
+    """This environment without the variables of the MPI job that runs the bench (a child job of its own)."""
+    return {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "PMIX_", "OMPI_", "HYDRA_"))}
+
+
 def scale_out(job_args, ranks=(1, 2), timeout=3600, log=print):
     """Run ``python -m fem_granular.bench.scale JOB_ARGS`` serially and under ``mpirun -n N``, one
     after the other; returns the jobs' JSON results with the load average before each.
@@ -101,15 +117,14 @@ def scale_out(job_args, ranks=(1, 2), timeout=3600, log=print):
     Only from a serial bench (an MPI job cannot start mpirun inside itself)."""
     if MPI.COMM_WORLD.size > 1:
         return []
-    mpirun = Path(sys.executable).with_name("mpirun")
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PMI_", "PMIX_", "OMPI_", "HYDRA_"))}
+    env = launcher_env()
     results = []
     for n in ranks:
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "result.json"
             cmd = [sys.executable, "-m", "fem_granular.bench.scale", *map(str, job_args), "--json", str(out)]
             if n > 1:
-                cmd = [str(mpirun), "-n", str(n), *cmd]
+                cmd = [*launcher(n), *cmd]
             load = os.getloadavg()[0]
             t0 = time.perf_counter()
             done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=timeout)

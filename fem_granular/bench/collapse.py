@@ -28,6 +28,7 @@ import csv
 import hashlib
 import json
 import math
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,18 +192,20 @@ def _find(folder, a):
     return None
 
 
-def gate_part(out, log, source=None, which="lab"):
-    """The gate over the sweep ``which`` (SWEEPS: lab, the gate; seed, reported), its points run here, or read
-    from ``source`` (a sweep's folder, or the case files' runs; points not there are left out, and the
-    gate fails on them): (rows, passed, report lines);
+def gate_part(out, log, source=None, which="lab", groups=None):
+    """The gate over the sweep ``which`` (SWEEPS: lab, the gate; seed, reported), its points run here (on
+    ``groups``, a ``parallel.Groups``: several at a time under --ranks-per-point), or read from ``source``
+    (a sweep's folder, or the case files' runs; points not there are left out, and the gate fails on
+    them): (rows, passed, report lines);
     :func:`run` writes them (rank 0). ``passed`` is None for a sweep that is not gated."""
+    from fem_granular.parallel import Groups
     from fem_granular.run import run_case
 
     sweep = SWEEPS[which]
-    rows, missing, other = [], [], []
+    missing, other, found = [], [], {}
     path = ROOT / "cases" / "collapse" / sweep.path
-    for a in sweep.aspect_ratios:
-        case, raw = load_case(path, [f"physics.aspect_ratio={a:g}"])
+    cases = {a: load_case(path, [f"physics.aspect_ratio={a:g}"]) for a in sweep.aspect_ratios}
+    for a, (case, _) in cases.items():
         summary = _find(Path(source), a) if source else None
         if summary is None and source:  # a folder was named: read what it holds, run nothing
             missing.append(a)
@@ -211,11 +214,25 @@ def gate_part(out, log, source=None, which="lab"):
         if differs:  # a run of another case is no evidence for this one
             other.append(f"a = {a:g} ({'; '.join(f'{k}: run {v!r}, sweep {w!r}' for k, v, w in differs[:3])})")
             continue
-        if summary is None:
-            log(f"collapse bench: running {sweep.path} at a = {a:g}")
-            code, summary = run_case(case, raw, path, out / "runs" / f"aspect_ratio={a:g}")
-            if code:
-                raise RuntimeError(f"{sweep.path} at a = {a:g} failed (exit {code}); see {out / 'runs'}")
+        found[a] = summary
+
+    def work(a, comm):
+        if comm.rank == 0:
+            print(f"collapse bench: running {sweep.path} at a = {a:g}", file=sys.stderr, flush=True)
+        return run_case(*cases[a], path, out / "runs" / f"aspect_ratio={a:g}", comm=comm,
+                        share=groups.per_node)
+
+    groups = groups or Groups()
+    to_run = [a for a, summary in found.items() if summary is None]
+    ran = groups.map(to_run, work, cost=lambda a: a)  # (the taller the column, the longer its run)
+    ran = groups.world.bcast(None if ran is None else {to_run[i]: result for i, result in ran}, root=0)
+    for a, (code, summary) in ran.items():
+        if code:
+            raise RuntimeError(f"{sweep.path} at a = {a:g} failed (exit {code}); see {out / 'runs'}")
+        found[a] = summary
+    rows = []
+    for a, summary in found.items():
+        case = cases[a][0]
         depth = {"runout": summary.get("runout_depth_averaged"),  # each 2D run reports its cross-check
                  "final_height": summary.get("final_height_depth_averaged")}
         if None in depth.values():
@@ -291,14 +308,15 @@ def _depth_averaged_lines(rows):
     return lines
 
 
-def run(out, quick=False, log=print, source=None, which=None):
-    """The whole bench; with ``which`` (a key of SWEEPS) only the gate over that sweep."""
+def run(out, quick=False, log=print, source=None, which=None, groups=None):
+    """The whole bench; with ``which`` (a key of SWEEPS) only the gate over that sweep (its runs on
+    ``groups``, a ``parallel.Groups``)."""
     out = Path(out)
     comm = MPI.COMM_WORLD
     t0 = time.perf_counter()
     load = load_average()
     if which is not None:
-        gate_rows, passed, gate_lines = gate_part(out, log, source, which)
+        gate_rows, passed, gate_lines = gate_part(out, log, source, which, groups)
         rows, ref, scaling = [], None, []
     else:
         which = "lab"

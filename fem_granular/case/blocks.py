@@ -4,7 +4,7 @@ import types
 import typing
 from typing import Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator
 
 from fem_granular.case import petsc_policy
 
@@ -52,6 +52,8 @@ class Strict(BaseModel):
     booleans (YAML's true would otherwise be read as 1)."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True, allow_inf_nan=False)
+    _origin: typing.Optional[dict] = PrivateAttr(default=None)
+    """Where a case came from (``run.load``: the file or '(dict)', the overrides, the raw dict as given)."""
 
     @field_validator("*", mode="before")
     @classmethod

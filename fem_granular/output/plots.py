@@ -52,14 +52,21 @@ def profile_panels(path, panels, curves, depth_label="y", title=""):
     save(fig, path)
 
 
-def scalar_chart(path, x, x_label, series, title="", logx=False, logy=False):
-    """One panel per scalar against a swept parameter: ``series`` = {name: values}."""
+def scalar_chart(path, x, x_label, series, title="", logx=False, logy=False, curves=None, curve_label=""):
+    """One panel per scalar against a swept parameter: ``series`` = {name: values}. ``curves`` (one value
+    per point: a second swept parameter) draws one labelled line per distinct value instead of one line."""
     names = list(series)
     cols = min(3, len(names))
     rows = -(-len(names) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.8 * rows), squeeze=False)
+    groups = list(dict.fromkeys(curves)) if curves is not None else [None]
     for ax, name in zip(axes.flat, names):
-        ax.plot(x, series[name], "o-")
+        for group in groups:
+            pick = [i for i in range(len(x)) if curves is None or curves[i] == group]
+            label = None if group is None else f"{curve_label} = {group}"
+            ax.plot([x[i] for i in pick], [series[name][i] for i in pick], "o-", label=label)
+        if curves is not None and ax is axes.flat[0]:
+            ax.legend(fontsize=7)
         ax.set_xlabel(x_label)
         ax.set_title(name, fontsize=9)
         ax.grid(alpha=0.3)

@@ -9,10 +9,13 @@ otherwise, so a converged marker is never a silent wrong result.
 
 Each scene module ``fem_granular.stability.<scene>`` exposes ``run(out_dir, quick, log)`` and
 builds :class:`StabilityMap` objects, computes them with :func:`compute_map` and writes them with
-:func:`write_outputs`. Every rank computes every point (the solves are collective); rank 0 writes.
+:func:`write_outputs`. A point's callable ``point(x, y, variant, comm)`` solves on ``comm``: every rank
+(the default), or under ``--ranks-per-point K`` a group of K ranks, the points handed out to the groups as
+they become free (``fem_granular.parallel``); world rank 0 writes.
 """
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -127,19 +130,29 @@ def run_point(point, x, y, variant, reason_of=None, comm=MPI.COMM_WORLD):
     return record
 
 
-def compute_map(stability_map, log=print, reason_of=None):
-    """Every point of every variant, in order; fills and returns ``stability_map.records``."""
+def compute_map(stability_map, log=print, reason_of=None, groups=None):
+    """Every point of every variant (on ``groups``, a ``parallel.Groups``: default one group of all
+    ranks); fills and returns ``stability_map.records``, in the map's order, on every rank."""
+    from fem_granular.parallel import Groups
+
     m = stability_map
-    m.records = []
-    for variant in m.variants:
-        for y in m.y.values:
-            for x in m.x.values:
-                r = run_point(m.point, x, y, variant, reason_of)
-                m.records.append(r)
-                outcome = (f"{r['reason']}" if r["status"] == FAILED else
-                           ", ".join(f"{k}={v:.4g}" for k, v in list(r["metrics"].items())[:3]))
-                log(f"[stability] {m.name} [{variant}] {m.x.name}={x:g} {m.y.name}={y:g}: "
-                    f"{r['status']} ({outcome}) {r['wall_s']:.2f} s")
+    points = [(x, y, variant) for variant in m.variants for y in m.y.values for x in m.x.values]
+    groups = groups or Groups()
+    world = groups.world
+
+    def work(point, comm):
+        x, y, variant = point
+        r = run_point(lambda *xyv: m.point(*xyv, comm), x, y, variant, reason_of, comm)
+        outcome = (f"{r['reason']}" if r["status"] == FAILED else
+                   ", ".join(f"{k}={v:.4g}" for k, v in list(r["metrics"].items())[:3]))
+        line = (f"[stability] {m.name} [{variant}] {m.x.name}={x:g} {m.y.name}={y:g}: {r['status']} ({outcome}) "
+                f"{r['wall_s']:.2f} s")
+        if comm.rank == 0:  # (each group's leader: its own points)
+            log(line) if world.rank == 0 else print(line, file=sys.stderr, flush=True)
+        return r
+
+    results = groups.map(points, work)
+    m.records = world.bcast(None if results is None else [r for _, r in results], root=0)
     return m.records
 
 

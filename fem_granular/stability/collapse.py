@@ -18,6 +18,8 @@ position r_f/r0 at the end time shows where the answer stops depending on the pa
 
 import math
 
+from mpi4py import MPI
+
 from fem_granular.case import CaseError, validate_case
 from fem_granular.scenes.collapse.scene import CollapseRun
 from fem_granular.stability import (
@@ -54,10 +56,10 @@ def _raw_case(t_end, time, delta=1e-3, eta_max=100.0, h_over_d=1.75, d_star=SEED
             "diagnostics": {"fields_every": 0}}
 
 
-def solve_point(raw):
+def solve_point(raw, comm=MPI.COMM_WORLD):
     """Run one collapse; its front, height and step count at the end, or the failure it stopped with."""
     case = validate_case(raw)
-    run = CollapseRun(case).run()
+    run = CollapseRun(case, comm).run()
     last = run.rows[-1]
     t_end = case.end_time()
     if run.t_stop is None and last["t"] < t_end * (1 - 1e-9):
@@ -96,9 +98,9 @@ def delta_dt_map(quick=False):
     deltas = [1e-1, 1e-3, 1e-9] if quick else [1e-1, 1e-2, 1e-3, 1e-5, 1e-7, 1e-9, 1e-12]
     steps = [0.05, 0.1, 0.5] if quick else [0.05, 0.1, 0.2, 0.3, 0.5]
 
-    def point(delta, dt, variant):
+    def point(delta, dt, variant, comm=MPI.COMM_WORLD):
         eta_max = 1e12 if variant == NO_CAP else 100.0
-        return solve_point(_raw_case(t_end, _fixed_step(t_end, dt), delta=delta, eta_max=eta_max))
+        return solve_point(_raw_case(t_end, _fixed_step(t_end, dt), delta=delta, eta_max=eta_max), comm)
 
     return StabilityMap(
         name="delta_dt", title=f"collapse a = 1 to t = {t_end:g}: regularisation δ × fixed time step Δt "
@@ -115,9 +117,9 @@ def mesh_grain_map(quick=False):
     sizes = [0.1, 0.07] if quick else [0.1, 0.07, 0.05]
     grains = [0.04, 0.2, 0.4] if quick else [0.02, SEED_D_STAR, 0.1, 0.2, 0.4]
 
-    def point(h, d_star, variant):
+    def point(h, d_star, variant, comm=MPI.COMM_WORLD):
         law = "jop" if variant == JOP else "barker_gray"
-        return solve_point(_raw_case(t_end, ADAPTIVE, h_over_d=h / d_star, d_star=d_star, law=law))
+        return solve_point(_raw_case(t_end, ADAPTIVE, h_over_d=h / d_star, d_star=d_star, law=law), comm)
 
     return StabilityMap(
         name="mesh_grain", title=f"collapse a = 1 to t = {t_end:g}: fine cell size h × grain size d "
@@ -129,10 +131,10 @@ def mesh_grain_map(quick=False):
               "Labels: front position r_f/r0 at the end time.")
 
 
-def run(out_dir, quick=False, log=print):
+def run(out_dir, quick=False, log=print, groups=None):
     maps = [delta_dt_map(quick), mesh_grain_map(quick)]
     for stability_map in maps:
-        compute_map(stability_map, log=log, reason_of=reason_of)
+        compute_map(stability_map, log=log, reason_of=reason_of, groups=groups)
     write_outputs(out_dir, "collapse", maps, quick=quick,
                   intro="Where the axisymmetric mu(I) collapse solve runs through, over its regularisation and "
                         "time step, and over its mesh and grain sizes.")

@@ -10,6 +10,8 @@ n < n_inf, raised inside ``solve_family``) and is re-checked here: the residual 
 the first integral e - kappa T of the first-order model (constant when the solve is right).
 """
 
+from mpi4py import MPI
+
 from fem_granular.case import validate_case
 from fem_granular.scenes.incline.scene import build_problems, solve_family
 from fem_granular.solve.continuation import ContinuationError
@@ -43,7 +45,7 @@ def solve_point(sigma, varsigma, continued, problems, cells):
     """Headline scalars of one converged, checked point; raises the scene's failure otherwise."""
     case = validate_case(_raw_case(sigma, varsigma, cells, continued))
     try:
-        family = solve_family(case, problems)
+        family = solve_family(case, problems, comm=problems["mesh"].comm)
     except ContinuationError as error:
         if continued or error.__cause__ is None:
             raise
@@ -63,10 +65,13 @@ def solve_point(sigma, varsigma, continued, problems, cells):
 
 def build_map(quick=False):
     cells = 50 if quick else 200
-    problems = build_problems(validate_case(_raw_case(0.9, 0.5, cells, True)))  # forms compiled once
+    problems = {}  # per communicator (a group's: MPI handles hash by neither value nor identity): the forms once
 
-    def point(sigma, varsigma, variant):
-        return solve_point(sigma, varsigma, variant == WITH_CONTINUATION, problems, cells)
+    def point(sigma, varsigma, variant, comm=MPI.COMM_WORLD):
+        key = MPI.Comm.py2f(comm)
+        if key not in problems:
+            problems[key] = build_problems(validate_case(_raw_case(0.9, 0.5, cells, True)), comm)
+        return solve_point(sigma, varsigma, variant == WITH_CONTINUATION, problems[key], cells)
 
     return StabilityMap(
         name="sigma_varsigma", title=f"incline, first-order (k-epsilon) model: σ × ς ({cells} P2 cells)",
@@ -78,9 +83,9 @@ def build_map(quick=False):
               "Labels: u at the surface.")
 
 
-def run(out_dir, quick=False, log=print):
+def run(out_dir, quick=False, log=print, groups=None):
     stability_map = build_map(quick)
-    compute_map(stability_map, log=log)
+    compute_map(stability_map, log=log, groups=groups)
     write_outputs(out_dir, "incline", [stability_map], quick=quick,
                   intro="Where the first-order incline solve converges, over the plane slip ratio and the "
                         "plane energy source, with and without the Xi_2 continuation.")

@@ -118,10 +118,10 @@ def reason_of(error):
     return None
 
 
-def build_map(quick=False, comm=MPI.COMM_WORLD):
+def build_map(quick=False):
     cells, max_steps = (80, QUICK_MAX_STEPS) if quick else (160, MAX_STEPS)
 
-    def point(V_star, restitution, variant):
+    def point(V_star, restitution, variant, comm=MPI.COMM_WORLD):
         return solve_point(V_star, restitution, DENSITY_UNKNOWN[variant], cells, max_steps, comm)
 
     return StabilityMap(
@@ -138,9 +138,9 @@ def build_map(quick=False, comm=MPI.COMM_WORLD):
               "the closed cell, not of the open column.")
 
 
-def run(out_dir, quick=False, log=print):
+def run(out_dir, quick=False, log=print, groups=None):
     stability_map = build_map(quick)
-    compute_map(stability_map, log=log, reason_of=reason_of)
+    compute_map(stability_map, log=log, reason_of=reason_of, groups=groups)
     write_outputs(out_dir, "vibrocell", [stability_map], quick=quick,
                   intro="Where the vibrocell steady solve converges, over the base velocity and the restitution, "
                         "with the density unknown ln phi (the default) and phi itself.")

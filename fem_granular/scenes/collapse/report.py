@@ -1,5 +1,6 @@
 """Outputs of a collapse run: diagnostics.csv (every step), profiles.csv, XDMF series, PNGs, summary scalars."""
 
+import logging
 import math
 
 import numpy as np
@@ -14,6 +15,8 @@ from fem_granular.scenes.collapse.dcm import compare, dcm_deposit
 from fem_granular.scenes.collapse.deposit import front_stop_time, mean_thickness, rim_slope
 from fem_granular.scenes.collapse.regimes import collapse_regimes
 from fem_granular.scenes.collapse.rheology import friction, regularised_inertial_number
+
+log = logging.getLogger("fem_granular.collapse")
 
 
 def laws(a, geometry="axisymmetric"):
@@ -127,6 +130,11 @@ class Report:
             summary.update(scalars)
         if case.output.plots and run_dir.comm.rank == 0:
             self._plots(runner, summary, cross, dcm)
+        stop = f"arrested at t = {runner.t_stop:.4g}" if runner.t_stop is not None else \
+            f"ended by {summary['finished_by']} at t = {last['t']:.4g}"
+        log.info("collapse a = %g: runout %.4g r0 (Lube %.3g), final height %.4g r0, %s, %d steps, %d Newton "
+                 "iterations, volume drift %.1e", a, last["runout"], reference["runout_lube"], last["height"], stop,
+                 runner.stepper.step, runner.stepper.newton_iterations, drift)
         return summary
 
     def _plots(self, runner, summary, cross, dcm=None):  # dcm: the DCM surface (x, h) or None

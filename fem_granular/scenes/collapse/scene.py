@@ -117,7 +117,7 @@ class CollapseRun:
         control = StepControl(dt=tm.dt, dt_min=tm.dt_min, dt_max=tm.dt_max, adaptive=tm.adaptive,
                               target_iterations=tm.target_iterations)
         cfl = (lambda: tm.cfl * pb.h_min / max(pb.speed_max(), 1e-12)) if tm.cfl > 0 else None
-        progress = Progress(log, "collapse", every=max(1, int(0.1 / tm.dt_max)))
+        progress = Progress(log, "collapse", every=max(1, int(0.1 / tm.dt_max)), t_end=case.end_time())
         self.stepper = TimeStepper(pb.solver, pb.history, control, tm.scheme, t_end=case.end_time(),
                                    on_step=self.on_step, cfl_cap=cfl, progress=progress, max_steps=tm.max_steps,
                                    checkpoint=self.checkpoint)
@@ -153,7 +153,7 @@ def run(case, run_dir):
         return depth_averaged_outputs(case, run_dir)
     report = Report(case, run_dir)
     checkpoint = Checkpointer.for_run(run_dir, case)
-    runner = CollapseRun(case, checkpoint=checkpoint)
+    runner = CollapseRun(case, comm=run_dir.comm, checkpoint=checkpoint)
     report.attach(runner)
     if checkpoint is not None:
         checkpoint_frames(report, runner, checkpoint)

@@ -160,6 +160,6 @@ def run(case, run_dir):
     from fem_granular.scenes.incline.report import write_outputs
 
     t0 = time.perf_counter()
-    family = solve_family(case)
+    family = solve_family(case, comm=run_dir.comm)
     solve_wall = time.perf_counter() - t0
     return write_outputs(case, family, run_dir, solve_wall)

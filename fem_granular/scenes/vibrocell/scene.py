@@ -105,6 +105,8 @@ def steady_state(problem, label, progress=None):
     tol = s.tol * problem.mass()
 
     linear = not (problem.log_density and problem.log_temperature)
+    if progress is not None:
+        progress.reset()
 
     def on_step(step, dt, r):
         if linear:  # a negative phi or Theta is no state to continue from
@@ -112,7 +114,8 @@ def steady_state(problem, label, progress=None):
             if reason is not None:
                 raise AdmissibilityError(f"{label}: inadmissible state at pseudo-time step {step}: {reason}")
         if progress is not None and step % 10 == 0:
-            progress(step, problem.solver.snes.getIterationNumber(), dt=dt, extra=f"|R|={r:.2e} {label}")
+            progress(step, problem.solver.snes.getIterationNumber(), dt=dt, extra=f"|R|={r:.2e} {label}",
+                     residual=r, tolerance=tol)
 
     try:
         steps, r, its = pseudo_transient(problem.solver, problem.history, s.dt0, tol, dt_max=s.dt_max,
@@ -270,9 +273,12 @@ def solve_family(case, comm, on_member=None):
                       "dofs": problem.dofs,
                       "walls": (float(problem.params.walls.e_left.value), float(problem.params.walls.e_right.value)),
                       **evaluate(problem)}
-            log.info("vibrocell %s%s: omega* = %s, phi_peak = %.4g, bed height = %.4g, inversion at %s",
-                     closure, "" if delta is None else f", delta_e = {delta:g}", member["roll"].get("omega_roll"),
-                     member["diag"]["phi_peak"], member["diag"]["bed_height"], member["diag"]["inversion_height"])
+            omega, inversion = member["roll"].get("omega_roll"), member["diag"]["inversion_height"]
+            log.info("vibrocell %s%s: %s, phi_peak = %.4g, bed height = %.4g, %s", closure,
+                     "" if delta is None else f", delta_e = {delta:g}",
+                     "no roll (1D column)" if omega is None else f"omega* = {omega:.4g}", member["diag"]["phi_peak"],
+                     member["diag"]["bed_height"],
+                     "no thermal inversion" if inversion is None else f"thermal inversion at y = {inversion:.4g}")
             if on_member is not None:
                 on_member(member, problem)
             members.append(member)
@@ -361,7 +367,8 @@ def solve_transient(case, comm, run_dir):
 
     control = StepControl(dt=tr.dt, dt_max=tr.dt_max, adaptive=tr.adaptive, dt_min=tr.dt * 1e-6)
     stepper = TimeStepper(problem.solver, problem.history, control, tr.scheme, t_end=tr.t_end, on_step=on_step,
-                          progress=Progress(log, "vibrocell", every=max(1, tr.output_every)), checkpoint=checkpoint,
+                          progress=Progress(log, "vibrocell", every=max(1, tr.output_every), t_end=tr.t_end),
+                          checkpoint=checkpoint,
                           field_names=FIELD_NAMES)
     if checkpoint is not None:
         checkpoint.add_part("history", lambda: rows_to_arrays(rows), lambda saved: rows.extend(rows_from_arrays(saved)))
