@@ -66,12 +66,17 @@ def check_environment():
 
 def preflight(case, max_dofs=None, ranks=None, share=1):
     """What a run is refused for (CaseError) beyond the schema, checked before anything is written:
-    the environment, its estimated size against ``max_dofs`` and the machine (``case.size``, on
-    ``ranks``, default all, with 1/``share`` of the node's memory: the part of one of ``share`` runs
-    side by side), and its PETSc options. Returns the size estimate."""
+    the environment, a mesh.file's groups and box, its estimated size against ``max_dofs`` and the machine
+    (``case.size``, on ``ranks``, default all, with 1/``share`` of the node's memory: the part of one of
+    ``share`` runs side by side), and its PETSc options. Returns the size estimate."""
     from fem_granular.case.size import check_size, physical_memory
 
     check_environment()
+    spec = case.mesh_file() if hasattr(case, "mesh_file") else None
+    if spec is not None:  # a user's mesh: its boundary groups and box, before its size is read from it
+        from fem_granular.mesh_files import check_file
+
+        check_file(*spec)
     memory = physical_memory() / share if share > 1 and physical_memory() else None
     size = check_size(case, max_dofs=max_dofs, ranks=ranks or MPI.COMM_WORLD.size, memory=memory)
     if case.solver.petsc_options:  # (PETSc is loaded only to read them)

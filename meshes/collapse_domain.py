@@ -1,27 +1,22 @@
-"""Write the collapse domain of a case to a .msh file (for gmsh/ParaView inspection).
+"""Write the collapse domain of a case as a gmsh .msh file: the mesh the scene builds for it, with the
+physical groups axis, bed, wall and top (and domain), to inspect or to edit in gmsh and run with
+``mesh.file``.
 
-    python meshes/collapse_domain.py cases/collapse/a1.yaml [out.msh]
+    python meshes/collapse_domain.py cases/collapse/a1.yaml [out.msh]     (default meshes/collapse_a1.msh)
 
-The scene builds the same mesh in memory (fem_granular/scenes/collapse/mesh.py).
+Written binary (.msh 4.1): read back it gives the very mesh the scene builds in memory (tests/test_mesh_files.py).
 """
 
 import sys
+from pathlib import Path
 
 from mpi4py import MPI  # noqa: F401  (the dolfinx wheel needs libmpi first)
 
-import gmsh
-
 from fem_granular.case import load_case
-from fem_granular.scenes.collapse.mesh import build_gmsh_model
-from fem_granular.scenes.collapse.problem import mesh_sizes
+from fem_granular.scenes.collapse.mesh import write_case_mesh
 
 if __name__ == "__main__":
-    case, _ = load_case(sys.argv[1])
-    out = sys.argv[2] if len(sys.argv) > 2 else "collapse_domain.msh"
-    gmsh.initialize()
-    gmsh.model.add("collapse")
-    build_gmsh_model(gmsh, **mesh_sizes(case))
-    gmsh.model.mesh.generate(2)
-    gmsh.write(out)
-    print(f"{out}: {len(gmsh.model.mesh.getElementsByType(2)[0])} triangles")
-    gmsh.finalize()
+    case_path = Path(sys.argv[1])
+    out = Path(sys.argv[2]) if len(sys.argv) > 2 else Path(__file__).with_name(f"collapse_{case_path.stem}.msh")
+    case, _ = load_case(case_path)
+    print(f"{out}: {write_case_mesh(case, out)} triangles")

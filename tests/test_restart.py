@@ -135,10 +135,11 @@ def test_a_stopped_sweep_restarts_keeping_finished_points(tmp_path, cli):
     result = cli(["sweep", A1, *grid, *COLLAPSE, "--set", f"stop_after_steps={STOP_AT}", "-o", cut])
     assert result.returncode == EXIT_INTERRUPTED, result.stderr
     assert "--restart" in result.stderr and not cut.exists()
-    assert (tmp_path / "cut.partial" / "aspect_ratio=0.5.partial" / "INCOMPLETE.txt").exists()
+    # the points run largest first (a = 1), so that one is stopped
+    assert (tmp_path / "cut.partial" / "aspect_ratio=1.partial" / "INCOMPLETE.txt").exists()
     result = cli(["sweep", A1, *grid, *COLLAPSE, "--restart", tmp_path / "cut.partial"])
     assert result.returncode == 0, result.stderr
-    assert "aspect_ratio=0.5 resumes" in result.stderr
+    assert "aspect_ratio=1 resumes" in result.stderr
     assert not (tmp_path / "cut.partial").exists()
     ref, got = _rows(full / "sweep.csv"), _rows(cut / "sweep.csv")
     assert [r["aspect_ratio"] for r in got] == [r["aspect_ratio"] for r in ref]

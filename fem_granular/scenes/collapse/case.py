@@ -141,6 +141,10 @@ class Interface(Strict):
 class Mesh(Strict):
     """gmsh triangles: fine (h) around the column and along the bed, coarser in the light phase."""
 
+    file: str = key("", "a gmsh .msh of the box [0, W] x [0, Z] (W, Z: mesh.width, mesh.height or their defaults) "
+                    "with the 1D physical groups axis, bed, wall and top, instead of the built-in mesh (empty); "
+                    "`python meshes/collapse_domain.py CASE` writes the built-in one to start from. h_over_d "
+                    "and the factors below still set the sizes the interface and diagnostics assume")
     h_over_d: float = key(1.0, "fine cell size over the grain diameter", "1", "h/d", gt=0)
     coarse_factor: float = key(3.0, "cell size in the light phase over the fine size", "1", ge=1, le=8)
     column_factor: float = key(1.0, "cell size in the column above the bed band over the fine size (a tall "
@@ -270,6 +274,15 @@ class Case(Strict):
         height = self.mesh.height or 1.1 * a + 0.3
         band = self.mesh.band or min(a, 1.0) + 0.1
         return width, height, min(band, height)
+
+    def mesh_file(self):
+        """(path, boundaries, box, scene) of ``mesh.file`` for mesh_files.check_file, or None (built-in mesh)."""
+        from fem_granular.scenes.collapse.mesh import BOUNDARIES
+
+        if not self.mesh.file or self.model == "depth_averaged":
+            return None
+        width, height, _ = self.box()
+        return self.mesh.file, BOUNDARIES, (width, height), "collapse"
 
     def end_time(self):
         """Where the time loop ends (a restart may not start after it)."""

@@ -13,6 +13,8 @@ from fem_granular.compat import gmsh_model_to_mesh
 log = logging.getLogger(__name__)
 
 AXIS, BASE, WALL, TOP = 1, 2, 3, 4
+BOUNDARIES = {"axis": AXIS, "bed": BASE, "wall": WALL, "top": TOP}
+"""The physical groups' names (in the meshes this module builds and in a mesh.file) and facet tags."""
 
 
 def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None,
@@ -38,9 +40,10 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
             tags[WALL].append(curve)
         else:
             tags[TOP].append(curve)
+    names = {tag: name for name, tag in BOUNDARIES.items()}
     for tag, curves in tags.items():
-        gmsh.model.addPhysicalGroup(1, curves, tag)
-    gmsh.model.addPhysicalGroup(2, [surface], 1)
+        gmsh.model.addPhysicalGroup(1, curves, tag, name=names[tag])
+    gmsh.model.addPhysicalGroup(2, [surface], 1, name="domain")
 
     from fem_granular.scenes.collapse.size import size_boxes
 
@@ -63,6 +66,17 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
     for option in ("MeshSizeExtendFromBoundary", "MeshSizeFromPoints", "MeshSizeFromCurvature"):
         gmsh.option.setNumber(f"Mesh.{option}", 0)
     gmsh.option.setNumber("Mesh.Algorithm", 6)  # Frontal-Delaunay: near-equilateral triangles
+
+
+def case_mesh(case, comm=MPI.COMM_WORLD):
+    """(mesh, facet_tags) of a case: its mesh.file, else the built-in box."""
+    from fem_granular.mesh_files import load
+    from fem_granular.scenes.collapse.size import mesh_sizes
+
+    if case.mesh.file:
+        log.info("reading mesh %s", case.mesh.file)
+        return load(case.mesh.file, BOUNDARIES, comm)
+    return collapse_mesh(**mesh_sizes(case), comm=comm)
 
 
 def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None, far_distance=1.0,
@@ -92,3 +106,16 @@ def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column
     if not initialised:
         gmsh.finalize()
     return msh, facets
+
+
+def write_case_mesh(case, path, comm=MPI.COMM_WORLD):
+    """Write the built-in mesh of a case to ``path`` (binary .msh 4.1, named groups): read back as
+    ``mesh.file`` it is the very mesh :func:`case_mesh` builds. Returns its number of triangles."""
+    from fem_granular.mesh_files import write
+    from fem_granular.scenes.collapse.size import mesh_sizes
+
+    def build(gmsh):
+        build_gmsh_model(gmsh, **mesh_sizes(case))
+        gmsh.model.mesh.generate(2)
+
+    return write(path, build, comm)

@@ -20,7 +20,7 @@ from fem_granular.scenes.collapse import forms
 from fem_granular.scenes.collapse.deposit import front_radius
 from fem_granular.scenes.collapse.interface import make_interface
 from fem_granular.scenes.collapse.markers import barycentric
-from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, collapse_mesh
+from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, case_mesh
 from fem_granular.scenes.collapse.rheology import parameter_values, regularised_inertial_number, stop_friction
 from fem_granular.scenes.collapse.size import mesh_sizes
 from fem_granular.solve import NonlinearSolver
@@ -48,7 +48,7 @@ class CollapseProblem:
         self.case = case
         ph = case.physics
         if msh is None:
-            msh, facets = collapse_mesh(**mesh_sizes(case), comm=comm)
+            msh, facets = case_mesh(case, comm)
         self.mesh, self.facets = msh, facets
         self.geom = forms.Geometry(msh, ph.geometry)
         tdim = msh.topology.dim

@@ -117,6 +117,12 @@ def estimate_size(case):
         return {"cells": cells, "dofs": 2 * cells, "bytes": lu_bytes(0, "collapse"),
                 "keys": {"depth_averaged_cells": case.depth_averaged_cells, "physics.aspect_ratio": a}}
     sizes = mesh_sizes(case)
+    if m.file:  # a user's mesh: its own triangles, counted (the file is read, not meshed)
+        from fem_granular.mesh_files import read_file
+
+        cells = read_file(m.file)[2]
+        dofs = dofs_of_cells(cells)
+        return {"cells": cells, "dofs": dofs, "bytes": lu_bytes(dofs, "collapse"), "keys": {"mesh.file": m.file}}
     cells = estimate_cells(**sizes)
     dofs = dofs_of_cells(cells)
     keys = {"mesh.width": m.width or f"auto {sizes['width']:.3g}",

@@ -67,6 +67,11 @@ class Walls(Strict):
 class Mesh(Strict):
     """Structured mesh: quadrilaterals, graded toward the base."""
 
+    file: str = key("", "a gmsh .msh of the 2D cell [0, W] x [0, H] with the 1D physical groups base, left, right "
+                    "and top, instead of the built-in grid (empty; 2D cells only: the 1D column a cell starts "
+                    "from keeps cells_y and grading); `python meshes/vibrocell_domain.py CASE` writes the "
+                    "built-in one to start from")
+
     cells_y: int = key(160, "cells over the height", "1", ge=4, le=100000)
     cells_x: int = key(16, "cells over the width (2D)", "1", ge=2, le=2000)
     grading: float = key(2.0, "vertical grading exponent: y = H s^grading (1 = uniform)", "1", ge=1, le=4)
@@ -194,6 +199,9 @@ class Case(Strict):
             raise ValueError("initial.profile = column extrudes the 1D column across a 2D cell: this case is the "
                              "1D column itself (elastic walls)")
         elastic = self.walls.e_wall_left == 1 and self.walls.e_wall_right == 1
+        if self.mesh.file and self.dimension != 2:
+            raise ValueError(f"mesh.file = {self.mesh.file!r} is a 2D cell's mesh; this case is the 1D column "
+                             "(cells_y and grading set it)")
         if self.cell.dimension == 1 and not elastic:
             raise ValueError(f"cell.dimension = 1 needs elastic side walls (e_wall_left = e_wall_right = 1, got "
                              f"{self.walls.e_wall_left}, {self.walls.e_wall_right}): the 1D column has no walls")
@@ -209,6 +217,14 @@ class Case(Strict):
             return self.cell.dimension
         elastic = self.walls.e_wall_left == 1 and self.walls.e_wall_right == 1
         return 1 if elastic and not self.figure.delta_e else 2
+
+    def mesh_file(self):
+        """(path, boundaries, box, scene) of ``mesh.file`` for mesh_files.check_file, or None (built-in grid)."""
+        from fem_granular.scenes.vibrocell.forms import BOUNDARIES
+
+        if not self.mesh.file or self.dimension != 2:
+            return None
+        return self.mesh.file, BOUNDARIES, (self.cell.width, self.cell.height), "vibrocell"
 
     def end_time(self):
         """Where a transient run's time loop ends (a restart may not start after it); None when steady."""

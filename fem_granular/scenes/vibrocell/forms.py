@@ -22,6 +22,8 @@ import ufl
 from fem_granular.scenes.vibrocell import boundary
 
 BASE, TOP, LEFT, RIGHT = 1, 2, 3, 4
+BOUNDARIES = {"base": BASE, "left": LEFT, "right": RIGHT, "top": TOP}
+"""The 2D cell's physical groups (a mesh.file's and the written grid's names) and facet tags."""
 
 
 def physical(unknown, log):

@@ -15,12 +15,58 @@ from mpi4py import MPI
 from fem_granular.case.size import describe_size, lu_bytes
 from fem_granular.scalars import global_dofs, global_scalar
 from fem_granular.scenes.vibrocell.closures import CLOSURES
-from fem_granular.scenes.vibrocell.forms import BASE, LEFT, RIGHT, TOP, State, physical, residual
+from fem_granular.scenes.vibrocell.forms import BASE, BOUNDARIES, LEFT, RIGHT, TOP, State, physical, residual
 from fem_granular.scenes.vibrocell.size import estimate_size
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
 
 log = logging.getLogger(__name__)
+
+
+def case_mesh(case, comm=MPI.COMM_WORLD):
+    """(mesh, facet tags) of a case: its mesh.file (a 2D cell), else the built-in grid with its sides tagged."""
+    if case.mesh.file and case.dimension == 2:
+        from fem_granular.mesh_files import load
+
+        log.info("reading mesh %s", case.mesh.file)
+        return load(case.mesh.file, BOUNDARIES, comm)
+    msh = cell_mesh(case, comm)
+    return msh, side_tags(msh, case)
+
+
+def write_case_mesh(case, path, comm=MPI.COMM_WORLD):
+    """Write the built-in 2D grid of a case to ``path`` (binary .msh 4.1, quadrilaterals, the groups base,
+    left, right, top): read back as ``mesh.file`` it is the grid :func:`cell_mesh` builds (the vertices and
+    cells alike; dolfinx numbers them the same way). Returns its number of cells."""
+    from fem_granular.mesh_files import write
+
+    W, H, m = case.cell.width, case.cell.height, case.mesh
+    nx, ny = m.cells_x, m.cells_y
+    xs = np.linspace(0.0, W, nx + 1)
+    ys = H * (np.linspace(0.0, H, ny + 1) / H) ** m.grading
+
+    def node(i, j):
+        return 1 + j * (nx + 1) + i
+
+    def build(gmsh):
+        surface = gmsh.model.addDiscreteEntity(2)
+        sides = {}
+        for name, (ii, jj) in {"base": (range(nx + 1), [0]), "top": (range(nx + 1), [ny]),
+                               "left": ([0], range(ny + 1)), "right": ([nx], range(ny + 1))}.items():
+            sides[name] = (gmsh.model.addDiscreteEntity(1), [node(i, j) for j in jj for i in ii])
+        X, Y = np.meshgrid(xs, ys)
+        coords = np.column_stack([X.ravel(), Y.ravel(), np.zeros(X.size)]).ravel()
+        gmsh.model.mesh.addNodes(2, surface, list(range(1, X.size + 1)), coords)
+        quads = [q for j in range(ny) for i in range(nx)
+                 for q in (node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1))]  # counter-clockwise
+        gmsh.model.mesh.addElementsByType(surface, 3, [], quads)
+        for name, (curve, nodes) in sides.items():
+            lines = [n for a, b in zip(nodes[:-1], nodes[1:]) for n in (a, b)]
+            gmsh.model.mesh.addElementsByType(curve, 1, [], lines)
+            gmsh.model.addPhysicalGroup(1, [curve], BOUNDARIES[name], name=name)
+        gmsh.model.addPhysicalGroup(2, [surface], 1, name="domain")
+
+    return write(path, build, comm)
 
 
 def cell_mesh(case, comm=MPI.COMM_WORLD):
@@ -68,7 +114,10 @@ class VibrocellProblem:
     def __init__(self, case, msh=None, comm=MPI.COMM_WORLD, petsc_options=None, sources=None):
         """``sources(problem)`` (manufactured solutions) returns the forcings of ``forms.residual``."""
         self.case = case
-        self.mesh = msh if msh is not None else cell_mesh(case, comm)
+        tags = None
+        if msh is None:
+            msh, tags = case_mesh(case, comm)
+        self.mesh = msh
         self.gdim = case.dimension
         self.closure = CLOSURES[case.physics.closure]
         self.log_density = case.numerics.density_unknown == "log"
@@ -89,7 +138,7 @@ class VibrocellProblem:
                                  contact_density=b.contact_density),
             walls=SimpleNamespace(e_left=c(walls.e_wall_left), e_right=c(walls.e_wall_right), loss=walls.loss))
 
-        self.tags = side_tags(self.mesh, case)
+        self.tags = tags if tags is not None else side_tags(self.mesh, case)
         self.dx = ufl.Measure("dx", domain=self.mesh, metadata={"quadrature_degree": 2 * k + 2})
         self._integrals = {}
         self.ds = ufl.Measure("ds", domain=self.mesh, subdomain_data=self.tags,

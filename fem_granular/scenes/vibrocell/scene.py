@@ -96,7 +96,8 @@ def check_admissible(problem, label):
 def column_case(case):
     """The 1D column of a 2D case (same height, vertical mesh and physics, elastic walls)."""
     return case.model_copy(update={"cell": case.cell.model_copy(update={"dimension": 1}),
-                                   "walls": case.walls.model_copy(update={"e_wall_left": 1.0, "e_wall_right": 1.0})})
+                                   "walls": case.walls.model_copy(update={"e_wall_left": 1.0, "e_wall_right": 1.0}),
+                                   "mesh": case.mesh.model_copy(update={"file": ""})})
 
 
 def steady_state(problem, label, progress=None):

@@ -24,6 +24,13 @@ def estimate_size(case):
     """{'cells', 'dofs', 'bytes', 'keys'} of a vibrocell case (exact cells and dofs; bytes: the MUMPS
     path's peak memory, fem_granular.case.size.lu_bytes). ``keys``: the case keys that set the size."""
     m = case.mesh
+    if m.file and case.dimension == 2:  # a user's mesh: its own cells, counted; the dofs as on a grid of as many
+        from fem_granular.mesh_files import read_file
+
+        cells = read_file(m.file)[2]
+        side = max(int(cells ** 0.5), 1)
+        _, dofs = grid_size(2, side, max(cells // side, 1), m.velocity_degree)
+        return {"cells": cells, "dofs": dofs, "bytes": lu_bytes(dofs, "vibrocell"), "keys": {"mesh.file": m.file}}
     cells, dofs = grid_size(case.dimension, m.cells_x, m.cells_y, m.velocity_degree)
     keys = {"mesh.cells_x": m.cells_x, "mesh.cells_y": m.cells_y} if case.dimension == 2 else {"mesh.cells_y": m.cells_y}
     keys["mesh.velocity_degree"] = m.velocity_degree
