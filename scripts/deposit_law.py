@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The deposits of finished axisymmetric collapse runs against a (docs/collapse_study.md, session 14): each
+"""The deposits of finished axisymmetric collapse runs against a (docs/collapse_study.md, study 26): each
 run's mean thickness a r0/(1 + runout)^2 and final height against what Lube's and Lajeunesse's laws give,
 as a table on stdout and a PNG.
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """How much the added viscosity floor eta_min |gamma_dot| carries in a collapse run (docs/collapse_study.md,
-session 11): per output frame of RUN/fields.h5, its share of the granular dissipation and the fraction of
+study 21): per output frame of RUN/fields.h5, its share of the granular dissipation and the fraction of
 flowing grains where it exceeds 1/4, 1/2 and 1 times the mu(I) stress.
 
     .venv/bin/python scripts/floor_share.py RUN_DIR

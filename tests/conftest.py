@@ -73,7 +73,7 @@ def run_summary(cli, args, out, ranks=1):
 def cli():
     """cli(args, ranks=1, cwd=None) -> CompletedProcess of `python -m fem_granular args`. The timeout
     only guards against a hang: on a 2-core machine three times slower than the one the tests were
-    timed on, the planar a = 1.42 run took more than 600 s under load (session 15)."""
+    timed on, the planar a = 1.42 run took more than 600 s under load."""
 
     def run(args, ranks=1, cwd=None, timeout=CLI_TIMEOUT):
         env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))

@@ -175,7 +175,7 @@ def test_deposit_law_plot_draws_the_points(tmp_path):
 def test_each_lab_sweep_point_is_its_case_file():
     """The lab sweep at aspect ratio a resolves to the same case as the file lab/a<a>.yaml (the title aside),
     so the sweep's runs and the case files' runs are the same runs. (The seed-scale case files are not
-    sweep_a.yaml's points: their meshes and CFL differ, docs/collapse_study.md sessions 9-11.)"""
+    sweep_a.yaml's points: their meshes and CFL differ, docs/collapse_study.md, studies 16, 19 and 21.)"""
     from fem_granular.bench.collapse import ROOT, SWEEPS
     from fem_granular.case import load_case
 

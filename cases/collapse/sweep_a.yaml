@@ -16,6 +16,6 @@ mesh:
   far_factor: 8.0     # the light phase beyond the grains' reach grows to 8 d
   width_factor: 1.25  # box width 1 + 1.25 x Lube's runout + 0.3 (the runouts are 0.67-0.96 of Lube's)
                       # against h = d everywhere: runout within 0.2 %, 48 % (a = 5) to 57 % (a = 8) fewer dofs;
-                      # docs/collapse_study.md, "The light phase far from the grains" (session 10)
+                      # docs/collapse_study.md, study 19 ("The light phase far from the grains")
 time:
   cfl: 1.0            # the cap binds only while a tall column falls: runout -0.07 % (a = 5), -0.14 % (a = 8)

@@ -82,7 +82,7 @@ class Regularisation(Strict):
     cap_exponent: float = key(1.0, "exponent n of the smooth cap (eta^-n + eta_max^-n)^(-1/n)", "1", "n", ge=1, le=8)
     floor_exponent: float = key(1.0, "exponent m of the floor (eta^m + eta_min^m)^(1/m): 1 adds eta_min to mu(I) "
                                 "(default: it keeps films thinner than a grain from spreading); 16 is Lagree's "
-                                "max(eta, eta_min) to 4 % (docs/collapse_study.md, session 11)", "1", "m",
+                                "max(eta, eta_min) to 4 % (docs/collapse_study.md, study 21)", "1", "m",
                                 ge=1, le=32)
     floor: Literal["lagree", "bagnold"] = key(
         "lagree", "form of the viscosity floor: lagree, the constant eta_min (Lagree 2011); bagnold, the collisional "
