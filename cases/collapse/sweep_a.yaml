@@ -1,4 +1,4 @@
-# Runout against a (the issue's gate): run with
+# Runout against a (the seed-scale gate, docs/collapse.md §6.5): run with
 #   fem-granular sweep cases/collapse/sweep_a.yaml --grid aspect_ratio=0.5,1,2,5,8
 # then `fem-granular bench collapse --from results/sweep_a` draws runout(a) against the laws.
 scene: collapse

@@ -111,11 +111,11 @@ def slope(points):
 
 
 SMALL_A_SLOPE, LARGE_A_SLOPE = (1.0, 0.15), (0.5, 0.12)
-"""The issue's log-log slopes of the runout, (target, tolerance), for a <= 1.25 and for a >= 3."""
+"""The first gate's log-log slopes of the runout, (target, tolerance), for a <= 1.25 and for a >= 3."""
 
 
 def gate(rows):
-    """The issue's gate: slopes 1.0 +- 0.15 (a <= 1.25) and 0.5 +- 0.12 (a >= 3); each point in [0.6, 1.6]
+    """The first gate (docs/collapse.md §6.5): slopes 1.0 +- 0.15 (a <= 1.25) and 0.5 +- 0.12 (a >= 3); each point in [0.6, 1.6]
     of Lube 2004; volume drift < 0.5 %. Returns (passed, lines)."""
     small = [(r["a"], r["runout"]) for r in rows if r["a"] <= 1.25]
     large = [(r["a"], r["runout"]) for r in rows if r["a"] >= 3]
