@@ -83,14 +83,15 @@ class Groups:
                 index = order[taken]
                 result = work(items[index], self.comm)
                 mine.append((index, result))
+                halt = stop is not None and self.comm.bcast(bool(stop(result)) if self.leader else None, root=0)
+                if halt:  # (a stopped point is not done: no progress line for it)
+                    if self.leader:
+                        self._add(window, _STOPPED, 1)
+                    break
                 done = self._add(window, _DONE, 1) + 1 if self.leader else None
                 if self.world.rank == 0 and progress is not None:
                     handed = min(self._add(window, _NEXT, 0), len(items))  # (adding 0: a read)
                     progress(done, handed - done, len(items) - handed, _eta(start, done, len(items)))
-                if stop is not None and self.comm.bcast(bool(stop(result)) if self.leader else None, root=0):
-                    if self.leader:
-                        self._add(window, _STOPPED, 1)
-                    break
         finally:
             window.Unlock_all()
             self.world.Barrier()  # (every group has stopped taking before the window goes)
@@ -106,10 +107,10 @@ class Groups:
         for done, index in enumerate(order, start=1):
             result = work(items[index], self.comm)
             out.append((index, result))
-            if self.world.rank == 0 and progress is not None:
-                progress(done, 0, len(items) - done, _eta(start, done, len(items)))
             if stop is not None and stop(result):
                 break
+            if self.world.rank == 0 and progress is not None:
+                progress(done, 0, len(items) - done, _eta(start, done, len(items)))
         return sorted(out, key=lambda pair: pair[0]) if self.world.rank == 0 else None
 
     @staticmethod

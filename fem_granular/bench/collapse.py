@@ -376,7 +376,7 @@ def _case(quick, overrides):
 _LATER_KEYS = {("mesh", "column_factor"): 1.0, ("mesh", "far_factor"): 0.0, ("mesh", "far_distance"): 1.0,
                ("mesh", "width_factor"): 1.6, ("mesh", "quadrature_degree"): 6, ("diagnostics", "far_bound"): 0.01,
                ("regularisation", "floor_exponent"): 1.0, ("regularisation", "floor"): "lagree",
-               ("physics", "stop_length"): 0.0, ("time", "linearisation"): "newton"}
+               ("physics", "stop_length"): 0.0, ("time", "linearisation"): "newton", ("mesh", "file"): ""}
 
 
 def _fingerprint(case):
