@@ -472,11 +472,16 @@ def main(argv=None):
         if args.command in HOLDS_STOP_FLAG:
             from fem_granular.solve import stop  # (dolfinx and PETSc load here, after the arguments are checked)
 
-            with stop.SIGNALS:
+            if argv is None:  # the program itself: the signals stay taken until the process exits
+                stop.SIGNALS.hold()
                 code, message = COMMANDS[args.command](args), None
-                if code == 0 and stop.SIGNALS.received:  # (it came after the last step: nothing was left to stop)
-                    message = (f"fem-granular: {stop.SIGNALS.received} received after the {args.command} had "
-                               "finished: its results are complete")
+            else:  # (called from Python: the caller's handlers come back)
+                with stop.SIGNALS:
+                    code, message = COMMANDS[args.command](args), None
+            if code == 0 and stop.SIGNALS.received:  # (it came after the last step: nothing was left to stop)
+                message = (f"fem-granular: {stop.SIGNALS.received} received after the {args.command} had "
+                           "finished: its results are complete")
+            stop.SIGNALS.ended = True
         else:
             code, message = COMMANDS[args.command](args), None
     except CaseError as error:

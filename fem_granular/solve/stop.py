@@ -36,6 +36,7 @@ class StopSignals:
 
     def __init__(self):
         self.received = None
+        self.ended = False  # the command's work is done: a signal now has nothing left to stop
         self._previous = {}
         self._depth = 0
 
@@ -43,9 +44,15 @@ class StopSignals:
         self.received = signal.Signals(signum).name
         for sig in STOP_SIGNALS:
             signal.signal(sig, signal.SIG_DFL)
-        if MPI.COMM_WORLD.rank == 0:
+        if MPI.COMM_WORLD.rank == 0 and not self.ended:
             os.write(2, f"\nfem-granular: {self.received} received: stopping at the end of this step "
                         "(send it again to abort at once)\n".encode())
+
+    def hold(self):
+        """Take the signals from now until the process exits: the command line's run and sweep, so that no
+        default handler is back between their last step and the interpreter's end, where MPI finalises
+        (a SIGTERM there killed the process: exit 143)."""
+        self.__enter__()
 
     def __enter__(self):
         main = threading.current_thread() is threading.main_thread()
