@@ -14,6 +14,7 @@ import json
 import logging
 import re
 import shlex
+import signal
 import sys
 import time
 import traceback
@@ -463,6 +464,15 @@ that no signal falls between two runs (a sweep's points) or after the last step 
 would kill the process there, exit 143)."""
 
 
+def _without_petsc_signal_handler():
+    """Ask PETSc, before it starts, not to install signal handlers of its own (PETSC_OPTIONS)."""
+    import os
+
+    options = os.environ.get("PETSC_OPTIONS", "")
+    if "-no_signal_handler" not in options.split():
+        os.environ["PETSC_OPTIONS"] = f"{options} -no_signal_handler".strip()
+
+
 def main(argv=None):
     args = _parser().parse_args(argv)
     comm = MPI.COMM_WORLD
@@ -470,6 +480,8 @@ def main(argv=None):
     try:                                           # a collective that another rank is still waiting in
         _check_text(sys.argv[1:] if argv is None else argv)
         if args.command in HOLDS_STOP_FLAG:
+            if argv is None:  # the program: PETSc leaves the signals to it (its handler, popped at PetscFinalize,
+                _without_petsc_signal_handler()  # would put the default back while MPI finalises)
             from fem_granular.solve import stop  # (dolfinx and PETSc load here, after the arguments are checked)
 
             if argv is None:  # the program itself: the signals stay taken until the process exits
@@ -482,6 +494,9 @@ def main(argv=None):
                 message = (f"fem-granular: {stop.SIGNALS.received} received after the {args.command} had "
                            "finished: its results are complete")
             stop.SIGNALS.ended = True
+            if argv is None:  # the work is done: a signal while the interpreter and MPI finalise is ignored
+                for sig in stop.STOP_SIGNALS:  # (Python keeps SIG_IGN at its end, unlike its own handlers)
+                    signal.signal(sig, signal.SIG_IGN)
         else:
             code, message = COMMANDS[args.command](args), None
     except CaseError as error:
