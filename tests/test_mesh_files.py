@@ -15,7 +15,7 @@ from fem_granular.mesh_files import read_file, write
 COLLAPSE = CASES / "collapse" / "a1.yaml"
 COARSE = ["h_over_d=1.75", "t_end=0.2", "plots=false"]
 WALLS = CASES / "vibrocell" / "walls_V3_gd.yaml"
-SMALL_CELL = ["cells_x=6", "cells_y=24", "plots=false", "xdmf=false"]
+SMALL_CELL = ["cells_x=6", "cells_y=24", "steady.tol=1e-6", "plots=false", "xdmf=false"]  # (4 s a run)
 TIMINGS = ("wall_s", "setup_s", "solve_s", "solve_wall_s")
 
 

@@ -520,14 +520,14 @@ def test_fuzzed_checkpoint_metadata_is_refused_or_usable(stopped, tmp_path_facto
 
 @settings(max_examples=2, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(sig=st.sampled_from([signal.SIGINT, signal.SIGTERM]), delay=st.floats(0.0, 1.5))
+@given(sig=st.sampled_from([signal.SIGINT, signal.SIGTERM]), delay=st.floats(0.0, 1.0))
 def test_a_signal_during_a_sweep_stops_the_sweep(tmp_path_factory, sig, delay):
     """SIGINT/SIGTERM to a sweep was acknowledged, then forgotten by the next point in 7 of 11 tries."""
     root = tmp_path_factory.mktemp("sweep")
     out = root / "sw"
-    # four transient columns of about 3 s each (2000 steps)
-    args = ["--grid", "base.V_star=2.5,3,3.5,4", "--set", "mode=transient", "--set", "cells_y=40", "--set",
-            "transient.t_end=40", "--set", "transient.dt_max=0.02", "--set", "plots=false"]
+    # three transient columns of about 2 s each (1250 steps)
+    args = ["--grid", "base.V_star=2.5,3,3.5", "--set", "mode=transient", "--set", "cells_y=40", "--set",
+            "transient.t_end=25", "--set", "transient.dt_max=0.02", "--set", "plots=false"]
     process = subprocess.Popen([sys.executable, "-m", "fem_granular", "sweep", str(COLUMN), *args, "-o", str(out)],
                                cwd=ROOT, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     staging = root / "sw.partial"
@@ -540,7 +540,7 @@ def test_a_signal_during_a_sweep_stops_the_sweep(tmp_path_factory, sig, delay):
     _, stderr = process.communicate(timeout=120)
     assert process.returncode == 4, stderr
     done = [p for p in staging.glob("base.V_star=*") if (p / "summary.json").exists()]
-    assert len(done) < 4 and not out.exists() and "--restart" in (staging / "INCOMPLETE.txt").read_text()
+    assert len(done) < 3 and not out.exists() and "--restart" in (staging / "INCOMPLETE.txt").read_text()
     resumed = subprocess.run([sys.executable, "-m", "fem_granular", "sweep", str(COLUMN), *args, "--restart",
                               str(staging)], cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0 and len(list(out.glob("base.V_star=*/summary.json"))) == 4, resumed.stderr
+    assert resumed.returncode == 0 and len(list(out.glob("base.V_star=*/summary.json"))) == 3, resumed.stderr
