@@ -121,6 +121,10 @@ def _parser():
                        help="collapse: only the gate over a sweep, lab (r0/d = 100, cases/collapse/lab: the gate, "
                             "which the full bench also runs) or seed (r0/d = 17.5, cases/collapse/sweep_a.yaml: "
                             "reported, not gated); its points are read from --from DIR or run")
+    bench.add_argument("--paths", action="store_true",
+                       help="collapse: only its time-step controls side by side, the reference (Newton's iteration "
+                            "count) against local error control, on lab a = 5, seed a = 8 and lab a = 2 (--quick: "
+                            "seed a = 0.5)")
     stability = sub.add_parser("stability", help="stability map of a scene: where its methods converge or stop, and why")
     stability.add_argument("scene", choices=with_stability())
     stability.add_argument("--quick", action="store_true", help="a coarse grid (for CI)")
@@ -376,6 +380,12 @@ def cmd_bench(args):
     extra = {key: value for key, value in (("source", args.source), ("which", args.gate)) if value}
     if extra and args.scene != "collapse":
         raise CaseError(f"bench --from/--gate: only the collapse has a sweep over a to read, not {args.scene}")
+    if args.paths:
+        if args.scene != "collapse" or extra:
+            raise CaseError("bench --paths: the collapse's time-step controls, alone (not with --from or --gate, "
+                            f"not for {args.scene})" if args.scene != "collapse" else
+                            "bench --paths: alone (not with --from or --gate)")
+        extra["paths"] = True
     if args.ranks_per_point is not None:
         if not args.gate:
             raise CaseError("bench --ranks-per-point: only with --gate (the collapse gate's runs); a work-precision "

@@ -201,3 +201,26 @@ def test_bench_gate_only_reads_a_folder_and_exits_on_the_verdict(cli, tmp_path, 
     assert "Gate (PASSED)" in report if code == 0 else "Gate (FAILED)" in report
     assert "Cheapest adequate model per a" in report and "work-precision" not in report.lower()
     assert (tmp_path / "out" / "runout_law.png").stat().st_size > 1000 and (tmp_path / "out" / "gate.csv").exists()
+
+
+def _path_row(case, path, wall, runout, height, goal=None):
+    return {"case": case, "label": case, "path": path, "wall_s": wall, "runout": runout, "final_height": height,
+            "runout_tolerance": 0.02, "height_tolerance": 0.01, "goal": goal, "steps": 10, "newton_iterations": 30}
+
+
+def test_paths_verdict_needs_both_the_speed_up_and_the_accuracy():
+    """bench collapse --paths: a new path meets its case's goal only when it is fast enough and within the
+    runout and height tolerances of the reference; the finer reference only reports the reference's own error."""
+    from fem_granular.bench.collapse_paths import _compare, _lines
+
+    rows = [_path_row("fast", "reference", 80.0, 2.0, 0.5), _path_row("fast", "local error", 10.0, 2.03, 0.503, 8.0),
+            _path_row("off", "reference", 80.0, 2.0, 0.5), _path_row("off", "local error", 10.0, 2.05, 0.5, 8.0),
+            _path_row("slow", "reference", 80.0, 2.0, 0.5), _path_row("slow", "local error", 20.0, 2.0, 0.5, 8.0),
+            _path_row("slow", "reference, dt_max 0.01", 160.0, 2.1, 0.5)]
+    _compare(rows)
+    verdicts = {r["case"]: r["met"] for r in rows if "met" in r}
+    assert verdicts == {"fast": True, "off": False, "slow": False}
+    slow = rows[5]
+    assert slow["speed_up"] == pytest.approx(4.0) and slow["runout_change_finer"] == pytest.approx(2.0 / 2.1 - 1)
+    table = "\n".join(_lines(rows, "load 0", 1.0, quick=False))
+    assert table.count("NOT met") == 2 and "+1.50 % (2 %)" in table and "8x" in table

@@ -73,3 +73,10 @@ def test_a_run_that_ends_before_arrest_says_so(tmp_path):
     assert result.code == 0
     assert result.summary["arrested"] is False and result.summary["finished_by"] == "max_steps"
     assert result.summary["steps"] == 3
+
+
+def test_bench_paths_is_the_collapses_alone(cli, tmp_path):
+    for args in (["bench", "incline", "--paths"], ["bench", "collapse", "--paths", "--gate", "lab"]):
+        result = cli([*args, "-o", tmp_path / "out"])
+        assert result.returncode == 2 and "--paths" in result.stderr, result.stderr
+        assert not (tmp_path / "out").exists()

@@ -20,10 +20,11 @@ from fem_granular.solve.checkpoint import case_differences, match_points
 
 EXIT_INTERRUPTED = 4
 A1 = CASES / "collapse" / "a1.yaml"
-# the coarsest a = 1 mesh, a short run with frequent frames and checkpoints (26 steps)
+# the coarsest a = 1 mesh, a short run with frequent frames and checkpoints; dt from the local error, whose
+# estimate needs three levels and the two previous steps (the iteration count's control needs a subset of that)
 COLLAPSE = ["--set", "h_over_d=1.75", "--set", "t_end=0.15", "--set", "fields_every=0.05", "--set", "every_steps=5",
-            "--set", "plots=false"]
-STOP_AT = 11  # dt is still growing there, and BDF2 needs both previous states
+            "--set", "plots=false", "--set", "time.control=error"]
+STOP_AT = 11  # dt is still growing there, and BDF2 needs its previous states
 COLUMN = CASES / "vibrocell" / "column_V3_gd.yaml"
 VIBRO = ["--set", "mode=transient", "--set", "cells_y=40", "--set", "transient.t_end=1", "--set", "transient.dt=0.01",
          "--set", "every_steps=4", "--set", "plots=false"]

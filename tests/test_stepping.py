@@ -7,7 +7,8 @@ from dolfinx import fem, mesh
 from mpi4py import MPI
 
 from fem_granular.solve import NonlinearSolver
-from fem_granular.solve.stepping import StepControl, TimeHistory, TimeStepper, bdf_coefficients, pseudo_transient
+from fem_granular.solve.stepping import (LocalErrorControl, StepControl, TimeHistory, TimeStepper, bdf2_error_factor,
+                                        bdf_coefficients, lagrange_weights, pseudo_transient)
 
 
 def test_bdf2_coefficients_are_exact_for_quadratics():
@@ -19,9 +20,10 @@ def test_bdf2_coefficients_are_exact_for_quadratics():
     assert bdf_coefficients("bdf2", dt, None) == bdf_coefficients("backward_euler", dt)
 
 
-def _heat(scheme, dt, adaptive=False, max_it=None, lagged=False):
+def _heat(scheme, dt, adaptive=False, max_it=None, lagged=False, error_tolerance=None):
     """u_t = u'' + u^2 - u_ex^2 + f with u_ex = exp(-t) sin(pi x) (nonlinear, so Newton does work).
-    ``lagged``: u^2 taken as u* u with the history's extrapolated u*, one linear solve per step."""
+    ``lagged``: u^2 taken as u* u with the history's extrapolated u*, one linear solve per step.
+    ``error_tolerance``: dt from BDF2's local error (relative to max|u|, floor 1e-3 of it)."""
     msh = mesh.create_interval(MPI.COMM_WORLD, 64, [0.0, 1.0])
     V = fem.functionspace(msh, ("Lagrange", 3))
     u = fem.Function(V, name="u")
@@ -40,8 +42,12 @@ def _heat(scheme, dt, adaptive=False, max_it=None, lagged=False):
     if lagged:
         options["snes_type"] = "ksponly"
     solver = NonlinearSolver(F, u, [bc], name="heat_", petsc_options=options)
-    stepper = TimeStepper(solver, history, StepControl(dt=dt, adaptive=adaptive, dt_min=1e-6), scheme,
-                          t_end=1.0, time_constant=t)
+    error = None
+    if error_tolerance is not None:
+        owned = np.arange(V.dofmap.index_map.size_local)
+        error = LocalErrorControl(owned, error_tolerance, 1e-3 * error_tolerance, MPI.COMM_WORLD)
+    stepper = TimeStepper(solver, history, StepControl(dt=dt, adaptive=adaptive, dt_min=1e-6, error=error),
+                          scheme, t_end=1.0, time_constant=t)
     stepper.run()
     err = fem.assemble_scalar(fem.form((u - exact) ** 2 * ufl.dx))
     return np.sqrt(MPI.COMM_WORLD.allreduce(err)), stepper
@@ -78,6 +84,34 @@ def test_extrapolation_is_linear_in_time_and_waits_for_two_steps():
     history.store()  # u^(n-1) = 2, u^n = 5 over dt_prev = 0.2: u* at dt = 0.1 is 5 + 0.5 * 3
     history.set_coefficients("bdf2", 0.1, 0.2)
     assert np.allclose(star.x.array, 6.5)
+
+
+@pytest.mark.parametrize("steps", [(0.1, 0.1, 0.1), (0.3, 0.1, 0.2), (0.05, 0.2, 0.07)])
+def test_bdf2_error_estimate_is_exact_for_cubics(steps):
+    """u' = 3 t^2 (u = t^3, its third derivative constant): from exact levels, -C (u - u_pred) is BDF2's
+    error at any step ratios."""
+    dt, h1, h2 = steps
+    t = 1.0 - np.array([h1 + h2, h1, 0.0])
+    a0, a1, a2 = bdf_coefficients("bdf2", dt, h1)
+    u = (3 * (1.0 + dt) ** 2 - a1 * t[2] ** 3 - a2 * t[1] ** 3) / a0
+    w = lagrange_weights((0.0, -h1, -h1 - h2), dt)
+    predicted = w[0] * t[2] ** 3 + w[1] * t[1] ** 3 + w[2] * t[0] ** 3
+    assert (1.0 + dt) ** 3 - u == pytest.approx(-bdf2_error_factor(dt, h1, h2) * (u - predicted), rel=1e-9)
+    if dt == h1 == h2:
+        assert bdf2_error_factor(dt, h1, h2) == pytest.approx(2 / 11)
+
+
+def test_local_error_control_meets_its_tolerance_at_the_rate_of_bdf2():
+    """dt from the local error: the global error falls as tol^(2/3) (local error ~ tol at order 2, steps ~
+    tol^(-1/3)) and stays below the tolerance; Newton stops on its update, so it takes fewer iterations
+    per step than the residual test to 1e-12."""
+    runs = {tol: _heat("bdf2", 1e-3, adaptive=True, error_tolerance=tol) for tol in (1e-4, 1.5625e-6)}
+    (err_coarse, coarse), (err_fine, fine) = runs[1e-4], runs[1.5625e-6]
+    assert np.log(err_coarse / err_fine) / np.log(64) == pytest.approx(2 / 3, abs=0.08), (err_coarse, err_fine)
+    assert fine.step > 2 * coarse.step  # (4 x beyond the start-up from dt = 1e-3, doubling a step)
+    assert err_coarse < 1e-4 * np.sqrt(0.5)  # |u_ex|_L2 = sqrt(1/2) e^-t: the error per unit of u is below tol
+    newton_steps = _heat("bdf2", 1e-3, adaptive=True)[1]  # iteration control, residual to 1e-12
+    assert fine.newton_iterations / fine.step < newton_steps.newton_iterations / newton_steps.step
 
 
 def test_dt_grows_when_newton_is_easy_and_cut_on_failure():

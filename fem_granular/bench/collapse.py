@@ -313,13 +313,24 @@ def _depth_averaged_lines(rows):
     return lines
 
 
-def run(out, quick=False, log=print, source=None, which=None, groups=None):
+def run(out, quick=False, log=print, source=None, which=None, groups=None, paths=False):
     """The whole bench; with ``which`` (a key of SWEEPS) only the gate over that sweep (its runs on
-    ``groups``, a ``parallel.Groups``)."""
+    ``groups``, a ``parallel.Groups``); with ``paths`` only the time-step controls side by side
+    (bench/collapse_paths.py)."""
     out = Path(out)
     comm = MPI.COMM_WORLD
     t0 = time.perf_counter()
     load = load_average()
+    if paths:
+        from fem_granular.bench import collapse_paths
+
+        out.mkdir(parents=True, exist_ok=True)
+        rows, lines, passed = collapse_paths.run(out, log, quick)
+        if comm.rank == 0:
+            command = f"fem-granular bench collapse --paths{' --quick' if quick else ''}"
+            (out / "report.md").write_text("\n".join(["# Collapse: time-step control", "",
+                                                      f"`{command}`: {time.perf_counter() - t0:.0f} s.", "", *lines]))
+        return {"paths": rows, "passed": passed}
     if which is not None:
         gate_rows, passed, gate_lines = gate_part(out, log, source, which, groups)
         rows, ref, scaling = [], None, []
@@ -381,7 +392,9 @@ def _case(quick, overrides):
 _LATER_KEYS = {("mesh", "column_factor"): 1.0, ("mesh", "far_factor"): 0.0, ("mesh", "far_distance"): 1.0,
                ("mesh", "width_factor"): 1.6, ("mesh", "quadrature_degree"): 6, ("diagnostics", "far_bound"): 0.01,
                ("regularisation", "floor_exponent"): 1.0, ("regularisation", "floor"): "lagree",
-               ("physics", "stop_length"): 0.0, ("time", "linearisation"): "newton", ("mesh", "file"): ""}
+               ("physics", "stop_length"): 0.0, ("time", "linearisation"): "newton", ("mesh", "file"): "",
+               ("time", "control"): "iterations", ("time", "error_tolerance"): 1e-2, ("time", "error_floor"): 1e-3,
+               ("time", "newton_fraction"): 0.2}
 
 
 def _fingerprint(case):

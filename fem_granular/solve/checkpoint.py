@@ -239,12 +239,13 @@ class _StepperState(BaseModel):
     step: int = Field(ge=0)
     dt_next: float = Field(gt=0)
     dt_previous: Optional[float] = Field(gt=0)
+    dt_before: Optional[float] = Field(default=None, gt=0)
     newton_iterations: int = Field(ge=0)
     rejected: int = Field(ge=0)
     steps_kept: int = Field(ge=0)
     finished_by: Optional[Literal["t_end", "max_steps", "on_step"]]
 
-    @field_validator("t", "dt_next", "dt_previous", mode="before")
+    @field_validator("t", "dt_next", "dt_previous", "dt_before", mode="before")
     @classmethod
     def _int_is_a_number(cls, value):
         return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
@@ -450,7 +451,10 @@ class Checkpointer:
     def attach(self, stepper):
         self.stepper = stepper
         history = stepper.history
-        for name, f in (("u", history.u), ("u_n", history.u_n), ("u_nm1", history.u_nm1)):
+        levels = [("u", history.u), ("u_n", history.u_n), ("u_nm1", history.u_nm1)]
+        if history.u_nm2 is not None:
+            levels.append(("u_nm2", history.u_nm2))
+        for name, f in levels:
             self.add_function(f"history.{name}", f)
 
     # ---- writing ----

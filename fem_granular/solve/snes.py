@@ -174,6 +174,11 @@ class NonlinearSolver:
         # a step of a time or pseudo-time march also succeeds at the residual's rounding level: dt moves that
         # level by orders of magnitude (the mass term M/dt), and the march's own checks judge the result
         self.rounding_level_ok = False
+        # a time step's Newton may also end on its update: update_test(dx) -> |dx| over its limit (1 or less
+        # converges); set by a stepper with local error control, None: the residual test alone
+        self.update_test = None
+        self._update_ratio = None
+        self.x_previous = w.x.petsc_vec.duplicate()
         self._interrupted = None
         self.prefix = f"{name}{next(_prefix_counter)}_"
         self.options = default_petsc_options()
@@ -290,6 +295,9 @@ class NonlinearSolver:
         t0, events0 = time.perf_counter(), _event_times()
         max_it = self.snes.getTolerances()[3]
         self._interrupted = None
+        self._update_ratio = None
+        by_update = self.update_test is not None and self.options.get("snes_type") != "ksponly"  # (one linear solve)
+        self.snes.setConvergenceTest(self._converged_by_update if by_update else "default")
         try:
             self.snes.solve(None, self.x)
         except PETSc.Error as error:
@@ -333,10 +341,29 @@ class NonlinearSolver:
         log.debug("%s converged (%s) in %d iterations", self.prefix, reason_name(reason), iterations)
         return iterations
 
+    def _converged_by_update(self, snes, iteration, norms):
+        """PETSc's convergence test with :attr:`update_test`: the residual's (atol, rtol |F_0|), or the last
+        Newton update within its limit (CONVERGED_SNORM_RELATIVE: the step is small)."""
+        fnorm = norms[2]
+        rtol, atol = snes.getTolerances()[:2]
+        x = snes.getSolution()
+        reasons = PETSc.SNES.ConvergedReason
+        if iteration == 0:
+            x.copy(self.x_previous)
+            self._f0 = fnorm
+            return reasons.CONVERGED_FNORM_ABS if fnorm <= atol else reasons.ITERATING
+        if fnorm <= max(atol, rtol * self._f0):
+            return reasons.CONVERGED_FNORM_RELATIVE
+        self.x_previous.aypx(-1.0, x)  # the update x_k - x_{k-1}
+        self._update_ratio = self.update_test(self.x_previous.array_r)
+        x.copy(self.x_previous)
+        return reasons.CONVERGED_SNORM_RELATIVE if self._update_ratio <= 1.0 else reasons.ITERATING
+
     def _residual_short(self):
         """After a solve PETSc called converged: why its final residual misses the stated tolerance
-        max(snes_atol, snes_rtol |F_0|) (in a march's step, or its rounding level, :data:`ROUNDING_LEVEL`),
-        or "" when it meets it. The one test of success, whatever the reason: a stalled line search ends as
+        max(snes_atol, snes_rtol |F_0|) (in a march's step, or its rounding level, :data:`ROUNDING_LEVEL`;
+        with an :attr:`update_test`, or a last update within its limit and |F| below |F_0|), or "" when it
+        meets it. The one test of success, whatever the reason: a stalled line search ends as
         CONVERGED_SNORM_RELATIVE with |F| where it started."""
         rtol, atol = self.snes.getTolerances()[:2]
         if not self.residuals:  # (a norm schedule that computed none: compute it)
@@ -348,6 +375,8 @@ class NonlinearSolver:
         tolerance = max(atol, rtol * self.residuals[0])
         if final <= tolerance:
             return ""
+        if self._update_ratio is not None and self._update_ratio <= 1.0 and final <= self.residuals[0]:
+            return ""  # the update test: its last update within its limit, with the residual reduced
         floor = np.finfo(float).eps * self.A.norm(PETSc.NormType.NORM_INFINITY) * \
             self.x.norm(PETSc.NormType.NORM_INFINITY)
         if self.rounding_level_ok and final <= ROUNDING_LEVEL * floor:
@@ -389,5 +418,5 @@ class NonlinearSolver:
 
     def destroy(self):
         self._forget_options()
-        for obj in (self.snes, self.A, self.b, self.x, self.x_start):
+        for obj in (self.snes, self.A, self.b, self.x, self.x_start, self.x_previous):
             obj.destroy()

@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 import ufl
 from dolfinx import fem
+from mpi4py import MPI
 
 from fem_granular.errors import FemGranularError
 from fem_granular.solve import stop
@@ -63,7 +64,15 @@ class TimeHistory:
         self.a = [fem.Constant(msh, 0.0) for _ in range(3)]
         self.steps_kept = 0
         self._extrapolated = None
+        self.u_nm2 = None  # u^{n-2}, kept only for a local error estimate (keep_third_level)
         self.store()
+
+    def keep_third_level(self):
+        """Keep u^{n-2} too: BDF2's local error estimate predicts through three levels."""
+        if self.u_nm2 is None:
+            self.u_nm2 = fem.Function(self.u.function_space, name=f"{self.u.name}_nm2")
+            self.u_nm2.x.array[:] = self.u_nm1.x.array
+        return self.u_nm2
 
     def extrapolated(self):
         """u* = u^n + (dt/dt_prev)(u^n - u^{n-1}), linear extrapolation to the new time level (u^n when
@@ -94,7 +103,9 @@ class TimeHistory:
             star[:] = (1.0 + ratio) * self.u_n.x.array - ratio * self.u_nm1.x.array
 
     def store(self):
-        """After an accepted step: u^{n-1} <- u^n <- u."""
+        """After an accepted step: u^{n-2} <- u^{n-1} <- u^n <- u."""
+        if self.u_nm2 is not None:
+            self.u_nm2.x.array[:] = self.u_nm1.x.array
         self.u_nm1.x.array[:] = self.u_n.x.array
         self.u_n.x.array[:] = self.u.x.array
         self.steps_kept += 1
@@ -117,6 +128,8 @@ class StepControl:
     shrink: float = 0.7
     cut: float = 0.5
     adaptive: bool = True
+    error: Optional["LocalErrorControl"] = None
+    """With a :class:`LocalErrorControl`, dt follows BDF2's local error instead of the iteration count."""
 
     def next(self, dt, iterations, cap=None):
         if self.adaptive:
@@ -126,6 +139,70 @@ class StepControl:
                 dt *= self.shrink
         dt = min(dt, self.dt_max)
         return min(dt, cap) if cap else dt
+
+
+def lagrange_weights(nodes, x):
+    """Weights w_i with p(x) = sum w_i y_i for the polynomial through (nodes_i, y_i)."""
+    weights = []
+    for i, xi in enumerate(nodes):
+        w = 1.0
+        for j, xj in enumerate(nodes):
+            if j != i:
+                w *= (x - xj) / (xi - xj)
+        weights.append(w)
+    return weights
+
+
+def bdf2_error_factor(dt, dt_previous, dt_before):
+    """C with BDF2's local error u(t + dt) - u ~ -C (u - u_pred), u_pred the quadratic through the last three levels
+    (Milne's device, variable steps h1 = dt_previous, h2 = dt_before). With y''' the third derivative,
+    the predictor misses by P y''' = dt (dt + h1)(dt + h1 + h2)/6 y''' and BDF2 by C_c y''' =
+    dt (dt + h1)/(6 a0) y''' (a0 its leading coefficient), so the error is C_c/(P + C_c) of their
+    difference: 2/11 at constant steps."""
+    h1, h2 = dt_previous, dt_before
+    a0 = bdf_coefficients("bdf2", dt, h1)[0]
+    corrector = dt * (dt + h1) / (6.0 * a0)
+    predictor = dt * (dt + h1) * (dt + h1 + h2) / 6.0
+    return corrector / (predictor + corrector)
+
+
+@dataclass
+class LocalErrorControl:
+    """dt from BDF2's local error estimate, as stiff integrators choose it (Hairer & Wanner II, §IV.8).
+
+    A step's error is :func:`bdf2_error_factor` (u - u_pred) over ``dofs`` (owned dofs of the unknown:
+    the collapse's velocity) in the max norm, over the scale ``floor`` + ``tolerance`` max|u^n|; a step
+    whose scaled error exceeds 1 is redone. The next dt is dt min(grow, max(shrink, safety err^(-1/3))).
+    Each step's Newton solve ends once its update is ``newton_fraction`` of that scale (or at the
+    solver's residual tolerance if sooner): what the step needs is its error, not five orders of
+    residual reduction. ``comm``: the norms' communicator.
+    """
+
+    dofs: np.ndarray
+    tolerance: float
+    floor: float
+    comm: object
+    newton_fraction: float = 0.2
+    safety: float = 0.9
+    grow: float = 2.0
+    shrink: float = 0.2
+
+    def scale(self, u):
+        """floor + tolerance max|u| over the dofs (collective)."""
+        return self.floor + self.tolerance * self._max(u)
+
+    def norm(self, e, scale):
+        """max|e| over the dofs / scale (collective)."""
+        return self._max(e) / scale
+
+    def _max(self, values):
+        local = float(np.abs(values[self.dofs]).max()) if self.dofs.size else 0.0
+        return self.comm.allreduce(local, op=MPI.MAX)
+
+    def factor(self, err, rejected=False):
+        """dt_new / dt after a step of scaled error ``err`` (at most 0.9 after a rejected one)."""
+        proposed = self.safety * err ** (-1.0 / 3.0) if err > 0 else self.grow
+        return min(0.9 if rejected else self.grow, max(self.shrink, proposed))
 
 
 class TimeStepper:
@@ -151,6 +228,11 @@ class TimeStepper:
         self.step = 0
         self.dt_next = control.dt
         self.dt_previous = None
+        self.dt_before = None  # the step before dt_previous (the local error estimate's third level)
+        if control.error is not None:
+            if scheme != "bdf2":
+                raise ValueError(f"local error control is BDF2's; scheme {scheme!r} has none (allowed: bdf2)")
+            history.keep_third_level()
         self.newton_iterations = 0
         self.rejected = 0
         self.finished_by = None  # "t_end", "max_steps" or "on_step" once the loop has ended
@@ -165,12 +247,14 @@ class TimeStepper:
     def state(self):
         """Everything the next step depends on besides the Functions (JSON-safe)."""
         return {"t": self.t, "step": self.step, "dt_next": self.dt_next, "dt_previous": self.dt_previous,
+                "dt_before": self.dt_before,
                 "newton_iterations": self.newton_iterations, "rejected": self.rejected,
                 "steps_kept": self.history.steps_kept, "finished_by": self.finished_by}
 
     def restore(self, state):
         self.t, self.step = state["t"], state["step"]
         self.dt_next, self.dt_previous = min(state["dt_next"], self.control.dt_max), state["dt_previous"]
+        self.dt_before = state.get("dt_before")
         self.newton_iterations, self.rejected = state["newton_iterations"], state["rejected"]
         self.history.steps_kept = state["steps_kept"]
         self.finished_by = state["finished_by"]
@@ -180,6 +264,7 @@ class TimeStepper:
             return self.t  # restored from a run that its own stop condition ended
         interruptible, self.solver.interruptible = self.solver.interruptible, False  # a step is finished first
         rounding, self.solver.rounding_level_ok = self.solver.rounding_level_ok, True
+        update_test = self.solver.update_test
         try:
             with stop.SIGNALS:
                 if self.checkpoint is not None:
@@ -191,6 +276,7 @@ class TimeStepper:
         finally:
             self.solver.interruptible = interruptible
             self.solver.rounding_level_ok = rounding
+            self.solver.update_test = update_test
 
     def _check_progress(self, dt):
         """Stop a march whose dt has collapsed (:data:`TRANSIENT_COLLAPSE`) and stays there."""
@@ -212,9 +298,24 @@ class TimeStepper:
             f"them; dt = {dt:.3g}; last failure: {self._last_failure or 'none'}; steady residual by field: {shares}",
             kind="stagnated")
 
+    def _predict(self, dt):
+        """The quadratic through u^{n-2}, u^{n-1}, u^n at t + dt (None before BDF2 has three levels)."""
+        h = self.history
+        if self.dt_before is None or h.steps_kept < 2:
+            return None
+        h1, h2 = self.dt_previous, self.dt_before
+        weights = lagrange_weights((0.0, -h1, -h1 - h2), dt)
+        return weights[0] * h.u_n.x.array + weights[1] * h.u_nm1.x.array + weights[2] * h.u_nm2.x.array
+
+    def _step_error(self, dt, predicted, scale):
+        """BDF2's scaled local error of the step just solved (collective)."""
+        factor = bdf2_error_factor(dt, self.dt_previous, self.dt_before)
+        return self.control.error.norm(factor * (self.history.u.x.array - predicted), scale)
+
     def _march(self):
         dt = self.dt_next
         self.finished_by = None
+        error_control = self.control.error
         while self.t < self.t_end * (1 - 1e-14) and self.step < self.max_steps:
             dt = min(dt, self.t_end - self.t)
             if self.cfl_cap is not None:
@@ -224,6 +325,15 @@ class TimeStepper:
             self.history.set_coefficients(self.scheme, dt, self.dt_previous)
             if self.time_constant is not None:
                 self.time_constant.value = self.t + dt
+            predicted = None
+            if error_control is not None:
+                scale = error_control.scale(self.history.u_n.x.array)
+                self.solver.update_test = lambda dx, limit=error_control.newton_fraction * scale: \
+                    error_control.norm(dx, limit)
+                predicted = self._predict(dt)
+                if predicted is not None:  # Newton starts from the predictor
+                    self.history.u.x.array[:] = predicted
+                    self.history.u.x.scatter_forward()
             try:
                 iterations = self.solver.solve({"step": self.step + 1, "t": f"{self.t + dt:.6g}", "dt": f"{dt:.3g}"})
             except SolveError as error:
@@ -236,18 +346,36 @@ class TimeStepper:
                     raise SteppingError(f"time step fell below dt_min = {self.control.dt_min:g} at t = {self.t:.6g} "
                                         f"(step {self.step + 1}); last failure: {error}") from error
                 continue
+            err = None
+            if predicted is not None:
+                err = self._step_error(dt, predicted, scale)
+                if err > 1.0:
+                    self.rejected += 1
+                    self.history.rewind()
+                    self._last_failure = f"local error {err:.3g} times its tolerance"
+                    dt *= error_control.factor(err, rejected=True)
+                    log.info("step %d at t=%.6g rejected: local error %.3g x tolerance; dt cut to %.3g",
+                             self.step + 1, self.t, err, dt)
+                    if dt < self.control.dt_min:
+                        raise SteppingError(f"time step fell below dt_min = {self.control.dt_min:g} at t = "
+                                            f"{self.t:.6g} (step {self.step + 1}): local error {err:.3g} x tolerance")
+                    continue
             self.t += dt
             self.step += 1
             self.newton_iterations += iterations
             self.history.store()
-            self.dt_previous = dt
+            self.dt_before, self.dt_previous = self.dt_previous, dt
             self.dt_peak = max(self.dt_peak, dt)
             if self.progress is not None:
                 self.progress(self.step, iterations, t=self.t, dt=dt)
             if self.on_step is not None and self.on_step(self.step, self.t, dt, iterations) is True:
                 self.finished_by = "on_step"
                 break
-            dt = self.dt_next = self.control.next(dt, iterations)
+            if error_control is None:
+                dt = self.control.next(dt, iterations)
+            elif err is not None:  # (the start-up steps, without an estimate, keep their dt)
+                dt = min(dt * error_control.factor(err), self.control.dt_max)
+            self.dt_next = dt
             if self.checkpoint is not None:
                 self.checkpoint.after_step()
             else:

@@ -164,7 +164,8 @@ class Mesh(Strict):
 
 
 class Time(Strict):
-    """BDF2 on the shared stepper: dt from Newton iterations, capped by the advective CFL number."""
+    """BDF2 on the shared stepper: dt from the Newton iteration count or the local error, capped by the advective
+    CFL number."""
 
     scheme: Literal["backward_euler", "bdf2"] = key("bdf2", "time scheme of the momentum equation")
     t_end: float = key(0.0, "final time; 0 = 2 x (3 sqrt(a) + 1) (twice Lube's t_inf), the run stops earlier "
@@ -180,13 +181,30 @@ class Time(Strict):
         "newton", "newton: each step's nonlinear equations solved by Newton; lagged: the viscosity, convecting "
         "velocity and bed friction taken at the extrapolated state u* = u^n + (dt/dt_prev)(u^n - u^(n-1)), so "
         "each step is one linear solve (Basilisk's approach; dt then grows to dt_max or the CFL cap)")
-    adaptive: bool = key(True, "adapt dt from the Newton iteration count")
-    target_iterations: int = key(5, "Newton iterations per step at which dt neither grows nor shrinks", "1",
-                                 ge=2, le=20)
+    control: Literal["iterations", "error"] = key(
+        "iterations", "how dt adapts: iterations, from the Newton iteration count (time.target_iterations), each "
+        "step solved to solver.petsc_options' residual tolerance; error, from BDF2's local error estimate "
+        "(time.error_tolerance), each step's Newton ending once its update is time.newton_fraction of it")
+    adaptive: bool = key(True, "adapt dt (off: dt stays time.dt, the CFL cap aside)")
+    target_iterations: int = key(5, "control iterations: Newton iterations per step at which dt neither grows "
+                                 "nor shrinks", "1", ge=2, le=20)
+    error_tolerance: float = key(1e-2, "control error: the local error allowed per step, relative to the largest "
+                                 "speed max|u|", "1", gt=0, le=0.5)
+    error_floor: float = key(1e-3, "control error: the local error allowed per step however slow the flow "
+                             "(an absolute speed)", "sqrt(g r0)", gt=0, le=0.1)
+    newton_fraction: float = key(0.2, "control error: a step's Newton ends when its update is this fraction of "
+                                 "the allowed error (or at the residual tolerance)", "1", gt=0, le=1)
     arrest_energy: float = key(1e-4, "arrest when the granular kinetic energy falls below this fraction of E_p(0)",
                                "1", "E_k/E_p(0)", gt=0)
     arrest_after: float = key(0.5, "do not test for arrest before this time", "sqrt(r0/g)", ge=0)
     max_steps: int = key(100000, "hard limit on the number of time steps", "1", ge=1)
+
+    @model_validator(mode="after")
+    def _error_control_is_bdf2s(self):
+        if self.control == "error" and self.scheme != "bdf2":
+            raise ValueError(f"control = error estimates BDF2's local error; scheme = {self.scheme} has none "
+                             "(allowed: scheme bdf2, or control iterations)")
+        return self
 
 
 class Diagnostics(Strict):

@@ -165,6 +165,12 @@ class CollapseProblem:
         self.mu_static.x.array[:] = stop_friction(np.interp(self.mu_static_r, r, H), ph.mu_s, ph.mu_2,
                                                   ph.stop_length * ph.d_star)
 
+    def velocity_dofs(self):
+        """The owned dofs of w that hold velocity components."""
+        owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
+        dofs = np.asarray(self.V_dofs)
+        return dofs[dofs < owned]
+
     def speed_max(self):
         values = self.w.x.array[self.V_dofs].reshape(-1, 2)
         local = float(np.sqrt((values ** 2).sum(axis=1)).max()) if values.size else 0.0

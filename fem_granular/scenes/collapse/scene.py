@@ -17,7 +17,7 @@ from fem_granular.errors import AdmissibilityError
 from fem_granular.output.log import Progress
 from fem_granular.scenes.collapse.problem import CollapseProblem
 from fem_granular.solve.checkpoint import Checkpointer, rows_from_arrays, rows_to_arrays
-from fem_granular.solve.stepping import StepControl, SteppingError, TimeStepper
+from fem_granular.solve.stepping import LocalErrorControl, StepControl, SteppingError, TimeStepper
 
 log = logging.getLogger("fem_granular.collapse")
 
@@ -114,8 +114,12 @@ class CollapseRun:
     def run(self):
         case, pb = self.case, self.problem
         tm = case.time
+        error = None
+        if tm.control == "error" and tm.adaptive:
+            error = LocalErrorControl(pb.velocity_dofs(), tm.error_tolerance, tm.error_floor, self.comm,
+                                      newton_fraction=tm.newton_fraction)
         control = StepControl(dt=tm.dt, dt_min=tm.dt_min, dt_max=tm.dt_max, adaptive=tm.adaptive,
-                              target_iterations=tm.target_iterations)
+                              target_iterations=tm.target_iterations, error=error)
         cfl = (lambda: tm.cfl * pb.h_min / max(pb.speed_max(), 1e-12)) if tm.cfl > 0 else None
         progress = Progress(log, "collapse", every=max(1, int(0.1 / tm.dt_max)), t_end=case.end_time())
         self.stepper = TimeStepper(pb.solver, pb.history, control, tm.scheme, t_end=case.end_time(),
