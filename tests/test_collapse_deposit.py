@@ -1,6 +1,7 @@
 """The deposit's shape measures (collapse/deposit.py), on profiles whose answer is known."""
 
 import numpy as np
+import pytest
 
 from fem_granular.scenes.collapse.deposit import front_radius, mean_thickness, rim_slope
 
@@ -48,3 +49,17 @@ def test_mean_thickness_is_the_volume_over_the_footprint():
     # deposits of one mean thickness m at every a obey the radius law r_inf = sqrt(a/m) r0
     for a in (3.0, 5.0, 8.0, 20.0):
         np.testing.assert_allclose(mean_thickness(a, np.sqrt(a / 0.28) - 1.0), 0.28, rtol=1e-12)
+
+
+def test_volume_radius_of_a_uniform_disc_and_strip():
+    """H = 1 up to R: 99 % of a disc's volume lies within R sqrt(0.99), of a strip's within 0.99 R; a thin
+    tail beyond R moves it by the tail's share of the volume, not by the tail's length."""
+    from fem_granular.scenes.collapse.deposit import volume_radius
+
+    r = np.linspace(0.0, 3.0, 30001)
+    H = np.where(r <= 2.0, 1.0, 0.0)
+    assert volume_radius(r, H, 0.99, "axisymmetric") == pytest.approx(2.0 * np.sqrt(0.99), abs=1e-3)
+    assert volume_radius(r, H, 0.99, "planar") == pytest.approx(1.98, abs=1e-3)
+    tail = np.where(r <= 2.0, 1.0, np.where(r <= 3.0, 1e-4, 0.0))  # a film 0.01 % as thick, as long again
+    assert volume_radius(r, tail, 0.99, "planar") == pytest.approx(1.98, abs=1e-3)
+    assert volume_radius(r, np.zeros_like(r)) == 0.0

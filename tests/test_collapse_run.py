@@ -26,7 +26,7 @@ def coarse_a1(cli, tmp_path_factory):
 
 
 def test_coarse_a1_runout_is_inside_the_gate(coarse_a1):
-    """Issue gate: every point within [0.6, 1.6] of Lube et al. 2004 (1.24 a at a = 1); volume drift < 0.5 %."""
+    """The first gate's band: within [0.6, 1.6] of Lube et al. 2004 (1.24 a at a = 1); volume drift < 0.5 %."""
     _, s = coarse_a1
     assert s["arrested"] and 0 < s["t_stop"] < 2 * (3 + 1)
     assert 0.6 * 1.24 <= s["runout"] <= 1.6 * 1.24, s["runout"]
@@ -35,6 +35,9 @@ def test_coarse_a1_runout_is_inside_the_gate(coarse_a1):
     # the front definition is not reading stray material: little volume beyond it, thresholds agree
     assert s["fog_fraction"] < 0.05
     assert abs(s["runout_half_d"] - s["runout"]) < 0.15 and abs(s["runout_two_d"] - s["runout"]) < 0.2
+    # the fixed threshold 0.01 r0 is below d/2 here (d = 0.057 r0): the walk goes at least as far
+    assert s["runout_r0_100"] >= s["runout_half_d"] >= s["runout"]
+    assert abs(s["runout_volume_99"] - s["runout"]) < 0.3
 
 
 def test_low_column_has_no_free_fall(coarse_a1):

@@ -170,6 +170,7 @@ def _row(a, summary, depth):
             "mass_drift": summary["mass_drift"],
             "runout_half_d": summary.get("runout_half_d"), "runout_two_d": summary.get("runout_two_d"),
             "runout_five_d": summary.get("runout_five_d"), "runout_h0_20": summary.get("runout_h0_20"),
+            "runout_r0_100": summary.get("runout_r0_100"), "runout_volume_99": summary.get("runout_volume_99"),
             "runout_depth_averaged": depth_runout, "final_height_depth_averaged": depth["final_height"],
             "h_over_d": summary.get("h_over_d"),
             "column_factor": summary.get("column_factor", 1.0), "far_factor": summary.get("far_factor", 0.0),

@@ -1,5 +1,6 @@
 """Shape measures of a deposit profile h(r), shared by the 2D diagnostics, the depth-averaged model and the
-DCM comparison (NumPy only): the front rule, the slope of the outer flank and the mean thickness."""
+DCM comparison (NumPy only): the front rule, the radius holding a fraction of the volume, the slope of the
+outer flank and the mean thickness."""
 
 import numpy as np
 
@@ -29,6 +30,18 @@ def tail_fraction(r, thickness, threshold, geometry="planar"):
     density = thickness * weight
     outside = r > front_radius(r, thickness, threshold)
     return float(np.trapezoid(np.where(outside, density, 0.0), r) / np.trapezoid(density, r))
+
+
+def volume_radius(r, thickness, fraction=0.99, geometry="axisymmetric"):
+    """The radius within which ``fraction`` of the deposit's volume lies (int h r dr, or int h dr planar, from
+    the axis, trapezoidal, interpolated linearly between samples): a front that no thickness threshold sets,
+    so it does not move with the grain size."""
+    r, thickness = np.asarray(r, dtype=float), np.clip(np.asarray(thickness, dtype=float), 0.0, None)
+    density = thickness * (r if geometry == "axisymmetric" else 1.0)
+    cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(r))])
+    if cumulative[-1] <= 0.0:
+        return 0.0
+    return float(np.interp(fraction * cumulative[-1], cumulative, r))
 
 
 def rim_slope(r, thickness, lower=0.2, upper=0.6):

@@ -17,7 +17,7 @@ from mpi4py import MPI
 from fem_granular.compat import interpolation_points
 from fem_granular.scalars import global_dofs, global_scalar
 from fem_granular.scenes.collapse import forms
-from fem_granular.scenes.collapse.deposit import front_radius
+from fem_granular.scenes.collapse.deposit import front_radius, volume_radius
 from fem_granular.scenes.collapse.interface import make_interface
 from fem_granular.scenes.collapse.markers import barycentric
 from fem_granular.scenes.collapse.mesh import AXIS, BASE, WALL, case_mesh
@@ -273,6 +273,8 @@ class Diagnostics:
             "front_two_d": self.front(r_front, primary, 2 * threshold),
             "front_five_d": self.front(r_front, primary, 5 * threshold),
             "front_h0_20": self.front(r_front, primary, 0.05 * pb.case.physics.aspect_ratio),  # 0.05 h0, in r0
+            "front_r0_100": self.front(r_front, primary, 0.01),  # 0.01 r0: a threshold fixed in r0, not in d
+            "front_volume_99": volume_radius(r_front, primary, 0.99, pb.geom.kind),
             "front_core": self.front(r, core, threshold),
             "front_psi": self.front(r, smeared, threshold),
             "height": float(core.max()), "height_axis": float(core[0]),

@@ -99,6 +99,7 @@ class Report:
             "d_over_r0": case.physics.d_star, "setup_s": runner.setup_s, "solve_s": runner.solve_s,
             "runout_half_d": last["front_half_d"] - 1.0, "runout_two_d": last["front_two_d"] - 1.0,
             "runout_five_d": last["front_five_d"] - 1.0, "runout_h0_20": last["front_h0_20"] - 1.0,
+            "runout_r0_100": last["front_r0_100"] - 1.0, "runout_volume_99": last["front_volume_99"] - 1.0,
             "runout_psi": last["front_psi"] - 1.0, "runout_core": last["front_core"] - 1.0, "fog_fraction": last["fog_fraction"],
             "energy_residual": last["energy_residual"], "Ek_final": last["Ek"],
             # time-averaged share of the grains at I < I_1N (Barker et al. 2015's ill-posed range)
