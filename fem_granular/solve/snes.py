@@ -178,6 +178,7 @@ class NonlinearSolver:
         # converges); set by a stepper with local error control, None: the residual test alone
         self.update_test = None
         self._update_ratio = None
+        self._testing_update = False
         self.x_previous = w.x.petsc_vec.duplicate()
         self._interrupted = None
         self.prefix = f"{name}{next(_prefix_counter)}_"
@@ -297,7 +298,9 @@ class NonlinearSolver:
         self._interrupted = None
         self._update_ratio = None
         by_update = self.update_test is not None and self.options.get("snes_type") != "ksponly"  # (one linear solve)
-        self.snes.setConvergenceTest(self._converged_by_update if by_update else "default")
+        if by_update != self._testing_update:  # PETSc's own test stays untouched unless a stepper asks for this one
+            self.snes.setConvergenceTest(self._converged_by_update if by_update else "default")
+            self._testing_update = by_update
         try:
             self.snes.solve(None, self.x)
         except PETSc.Error as error:
