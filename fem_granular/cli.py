@@ -397,8 +397,9 @@ def cmd_bench(args):
                           lambda folder: module.run(folder, quick=args.quick,
                                                     log=lambda line: _print0(line, file=sys.stderr), **extra))
     _print0(f"bench: report in {out / 'report.md'}", file=sys.stderr)
-    if isinstance(result, dict) and result.get("passed") is False:  # a gate was checked and failed
-        _print0("bench: the gate FAILED (report.md lists each check)", file=sys.stderr)
+    if isinstance(result, dict) and result.get("passed") is False:  # a gate, or the paths' goals, failed
+        what = "a time-step control missed its goal" if args.paths else "the gate FAILED"
+        _print0(f"bench: {what} (report.md lists each check)", file=sys.stderr)
         return 1
     return 0
 
