@@ -1,5 +1,6 @@
 """Time stepping shared by the scenes: backward Euler / variable-step BDF2, dt adapted from Newton
-iterations and cut back on failure; pseudo-transient continuation to a steady state.
+iterations (or from BDF2's local error, :class:`LocalErrorControl`) and cut back on failure;
+pseudo-transient continuation to a steady state.
 
 A scene writes its time derivative once as ``history.ddt(u)`` (= a0 u + a1 u_n + a2 u_{n-1},
 with the coefficients in ``fem.Constant``), so one compiled form serves both schemes and every dt.
