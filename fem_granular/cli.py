@@ -230,7 +230,7 @@ def cmd_sweep(args):
         case, raw_point = load_case(args.case, [*args.set, *assignments])  # every point validated first
         coords = dict(zip([k for k, _, _ in axes], combo))
         points.append((point_name(coords), coords, case, raw_point))
-    from fem_granular.output.log import format_seconds
+    from fem_granular.output.log import points_progress
     from fem_granular.parallel import Groups
 
     groups = Groups(args.ranks_per_point)
@@ -264,9 +264,7 @@ def cmd_sweep(args):
             row.update({k: v for k, v in summary.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
         return row, stopped
 
-    def progress(done, running, left, eta):
-        _print0(f"sweep: {done} of {len(points)} points done, {running} running, {left} left, ETA "
-                f"{format_seconds(eta)}", file=sys.stderr)
+    progress = points_progress(lambda line: _print0(line, file=sys.stderr), "sweep", len(points))
 
     try:
         results = groups.map(points, work, cost=lambda point: sizes[point[0]], stop=lambda result: result[1],

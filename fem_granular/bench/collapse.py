@@ -199,7 +199,7 @@ def gate_part(out, log, source=None, which="lab", groups=None):
     (a sweep's folder, or the case files' runs; points not there are left out, and the gate fails on
     them): (rows, passed, report lines);
     :func:`run` writes them (rank 0). ``passed`` is None for a sweep that is not gated."""
-    from fem_granular.output.log import format_seconds
+    from fem_granular.output.log import points_progress
     from fem_granular.parallel import Groups
     from fem_granular.run import run_case
 
@@ -226,10 +226,7 @@ def gate_part(out, log, source=None, which="lab", groups=None):
 
     groups = groups or Groups()
     to_run = [a for a, summary in found.items() if summary is None]
-    def progress(done, running, left, eta):
-        log(f"collapse bench: {done} of {len(to_run)} gate runs done" + (f", {running} running" if running else "")
-            + f", {left} left, time left ~{format_seconds(eta)}")
-
+    progress = points_progress(log, "collapse bench", len(to_run), "gate runs")
     ran = groups.map(to_run, work, cost=lambda a: a, progress=progress)  # (the taller the column, the longer)
     ran = groups.world.bcast(None if ran is None else {to_run[i]: result for i, result in ran}, root=0)
     for a, (code, summary) in ran.items():

@@ -92,6 +92,17 @@ class Progress:
         self.logger.info("  ".join(parts))
 
 
+def points_progress(emit, label, total, noun="points"):
+    """The callback ``progress(done, running, left, eta_s)`` of ``parallel.Groups.map``: one line through
+    ``emit`` ("LABEL: 3 of 8 points done, 2 running, 3 left, time left ~4 min")."""
+
+    def progress(done, running, left, eta):
+        emit(f"{label}: {done} of {total} {noun} done" + (f", {running} running" if running else "")
+             + f", {left} left, time left ~{format_seconds(eta)}")
+
+    return progress
+
+
 def format_seconds(seconds):
     """'40 s', '12 min', '1.5 h' ('?' when not finite)."""
     if not math.isfinite(seconds):

@@ -133,7 +133,7 @@ def run_point(point, x, y, variant, reason_of=None, comm=MPI.COMM_WORLD):
 def compute_map(stability_map, log=print, reason_of=None, groups=None):
     """Every point of every variant (on ``groups``, a ``parallel.Groups``: default one group of all
     ranks); fills and returns ``stability_map.records``, in the map's order, on every rank."""
-    from fem_granular.output.log import format_seconds
+    from fem_granular.output.log import points_progress
     from fem_granular.parallel import Groups
 
     m = stability_map
@@ -152,11 +152,7 @@ def compute_map(stability_map, log=print, reason_of=None, groups=None):
             log(line) if world.rank == 0 else print(line, file=sys.stderr, flush=True)
         return r
 
-    def progress(done, running, left, eta):
-        log(f"[stability] {m.name}: {done} of {len(points)} points done" + (f", {running} running" if running else "")
-            + f", {left} left, time left ~{format_seconds(eta)}")
-
-    results = groups.map(points, work, progress=progress)
+    results = groups.map(points, work, progress=points_progress(log, f"[stability] {m.name}", len(points)))
     m.records = world.bcast(None if results is None else [r for _, r in results], root=0)
     return m.records
 
