@@ -380,9 +380,9 @@ def cmd_bench(args):
         raise CaseError(f"bench --from/--gate: only the collapse has a sweep over a to read, not {args.scene}")
     if args.paths:
         if args.scene != "collapse" or extra:
-            raise CaseError("bench --paths: the collapse's time-step controls, alone (not with --from or --gate, "
-                            f"not for {args.scene})" if args.scene != "collapse" else
-                            "bench --paths: alone (not with --from or --gate)")
+            given = args.scene + (" with --from/--gate" if extra else "")
+            raise CaseError(f"bench --paths: the collapse's time-step controls, alone (given: {given}); allowed: "
+                            "bench collapse --paths [--quick]")
         extra["paths"] = True
     if args.ranks_per_point is not None:
         if not args.gate:

@@ -177,7 +177,8 @@ class NonlinearSolver:
         # a time step's Newton may also end on its update: update_test(dx) -> |dx| over its limit (1 or less
         # converges); set by a stepper with local error control, None: the residual test alone
         self.update_test = None
-        self._update_ratio = None
+        self._update_ratio = None  # the last update over its limit, and |F_0|, of the update test's solve
+        self._f0 = None
         self._testing_update = False
         self.x_previous = w.x.petsc_vec.duplicate()
         self._interrupted = None

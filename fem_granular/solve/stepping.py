@@ -18,6 +18,7 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from fem_granular.errors import FemGranularError
+from fem_granular.scalars import owned_of
 from fem_granular.solve import stop
 from fem_granular.solve.snes import SolveError
 
@@ -99,9 +100,14 @@ class TimeHistory:
         for const, value in zip(self.a, bdf_coefficients(scheme, dt, use_previous)):
             const.value = value
         if self._extrapolated is not None:
-            ratio = dt / use_previous if use_previous else 0.0
-            star = self._extrapolated.x.array
-            star[:] = (1.0 + ratio) * self.u_n.x.array - ratio * self.u_nm1.x.array
+            self._extrapolated.x.array[:] = self.extrapolate(dt, (use_previous,) if use_previous else ())
+
+    def extrapolate(self, dt, steps):
+        """The polynomial in time through u^n and one earlier level per entry of ``steps`` (the steps back:
+        (dt_prev,) linear, (dt_prev, dt_before) quadratic, () u^n itself), at t + dt: an array of w's values."""
+        nodes = np.concatenate([[0.0], -np.cumsum(steps)])
+        levels = (self.u_n, self.u_nm1, self.u_nm2)[:nodes.size]
+        return sum(w * f.x.array for w, f in zip(lagrange_weights(nodes, dt), levels))
 
     def store(self):
         """After an accepted step: u^{n-2} <- u^{n-1} <- u^n <- u."""
@@ -301,12 +307,9 @@ class TimeStepper:
 
     def _predict(self, dt):
         """The quadratic through u^{n-2}, u^{n-1}, u^n at t + dt (None before BDF2 has three levels)."""
-        h = self.history
-        if self.dt_before is None or h.steps_kept < 2:
+        if self.dt_before is None or self.history.steps_kept < 2:
             return None
-        h1, h2 = self.dt_previous, self.dt_before
-        weights = lagrange_weights((0.0, -h1, -h1 - h2), dt)
-        return weights[0] * h.u_n.x.array + weights[1] * h.u_nm1.x.array + weights[2] * h.u_nm2.x.array
+        return self.history.extrapolate(dt, (self.dt_previous, self.dt_before))
 
     def _step_error(self, dt, predicted, scale):
         """BDF2's scaled local error of the step just solved (collective)."""
@@ -420,12 +423,10 @@ def residual_shares(solver, history, names=None):
     """The steady residual's norm per sub-space of the unknown (after ``steady_residual_norm``, which
     leaves it in ``solver.b``), largest first: [(name, norm)]. Collective."""
     V = history.u.function_space
-    owned = V.dofmap.index_map.size_local * V.dofmap.index_map_bs
     values = solver.b.array_r
     parts = []
     for i in range(V.num_sub_spaces or 1):
-        dofs = np.arange(owned) if not V.num_sub_spaces else np.asarray(V.sub(i).collapse()[1]).reshape(-1)
-        dofs = dofs[dofs < owned]
+        dofs = np.arange(values.size) if not V.num_sub_spaces else owned_of(V, V.sub(i).collapse()[1])
         local = float(np.sum(values[dofs] ** 2))
         name = names[i] if names and i < len(names) else f"sub-space {i}"
         parts.append((name, math.sqrt(solver.comm.allreduce(local))))

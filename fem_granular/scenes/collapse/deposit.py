@@ -22,12 +22,16 @@ def front_radius(r, thickness, threshold, beyond=None):
     return float(r[i - 1] + (r[i] - r[i - 1]) * (t0 - threshold) / (t0 - t1))
 
 
+def _volume_density(r, thickness, geometry):
+    """The deposit's volume per unit r: h r (axisymmetric) or h (planar)."""
+    return thickness * r if geometry == "axisymmetric" else thickness
+
+
 def tail_fraction(r, thickness, threshold, geometry="planar"):
     """The fraction of the deposit's volume beyond its front at ``threshold`` (front_radius): how much of the
     pile is the thin tail that a thicker threshold leaves out. Volume as int h dr (planar) or int h r dr."""
     r, thickness = np.asarray(r, dtype=float), np.asarray(thickness, dtype=float)
-    weight = r if geometry == "axisymmetric" else np.ones_like(r)
-    density = thickness * weight
+    density = _volume_density(r, thickness, geometry)
     outside = r > front_radius(r, thickness, threshold)
     return float(np.trapezoid(np.where(outside, density, 0.0), r) / np.trapezoid(density, r))
 
@@ -37,7 +41,7 @@ def volume_radius(r, thickness, fraction=0.99, geometry="axisymmetric"):
     the axis, trapezoidal, interpolated linearly between samples): a front that no thickness threshold sets,
     so it does not move with the grain size."""
     r, thickness = np.asarray(r, dtype=float), np.clip(np.asarray(thickness, dtype=float), 0.0, None)
-    density = thickness * (r if geometry == "axisymmetric" else 1.0)
+    density = _volume_density(r, thickness, geometry)
     cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(r))])
     if cumulative[-1] <= 0.0:
         return 0.0

@@ -15,7 +15,7 @@ from dolfinx import fem, geometry
 from mpi4py import MPI
 
 from fem_granular.compat import interpolation_points
-from fem_granular.scalars import global_dofs, global_scalar
+from fem_granular.scalars import global_dofs, global_scalar, owned_of
 from fem_granular.scenes.collapse import forms
 from fem_granular.scenes.collapse.deposit import front_radius, volume_radius
 from fem_granular.scenes.collapse.interface import make_interface
@@ -167,9 +167,7 @@ class CollapseProblem:
 
     def velocity_dofs(self):
         """The owned dofs of w that hold velocity components."""
-        owned = self.W.dofmap.index_map.size_local * self.W.dofmap.index_map_bs
-        dofs = np.asarray(self.V_dofs)
-        return dofs[dofs < owned]
+        return owned_of(self.W, self.V_dofs)
 
     def speed_max(self):
         values = self.w.x.array[self.V_dofs].reshape(-1, 2)
