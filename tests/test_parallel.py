@@ -51,7 +51,10 @@ def test_groups_hand_out_every_point_once_largest_first(tmp_path):
     script.write_text(
         "import json, sys\nfrom mpi4py import MPI\nfrom fem_granular.parallel import Groups\n"
         "groups = Groups(1)\nitems = [3, 9, 1, 7, 5, 2, 8]\nstarted = []\n"
-        "def work(item, comm):\n    started.append(item)\n    return item * item, comm.size, MPI.COMM_WORLD.rank\n"
+        "import time\n"
+        # (each point takes 0.2 s, so that one group cannot take them all before the other asks)
+        "def work(item, comm):\n    started.append(item)\n    time.sleep(0.2)\n"
+        "    return item * item, comm.size, MPI.COMM_WORLD.rank\n"
         "out = groups.map(items, work, cost=float)\nall_started = MPI.COMM_WORLD.gather(started, root=0)\n"
         "if MPI.COMM_WORLD.rank == 0:\n    json.dump({'out': out, 'started': all_started}, open(sys.argv[1], 'w'))\n")
     result = subprocess.run([*_mpirun_prefix(2), sys.executable, str(script), str(tmp_path / "out.json")],
