@@ -61,6 +61,27 @@ def _free_meshes():
 CLI_TIMEOUT = 1800  # s per subprocess
 
 
+def csv_columns(path):
+    """A CSV file as {column: float array}."""
+    import csv
+
+    import numpy as np
+
+    with open(path) as handle:
+        rows = list(csv.DictReader(handle))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def h5_datasets(path):
+    """Every dataset of an HDF5 file (an XDMF's heavy data) as {path: array}."""
+    import h5py
+
+    out = {}
+    with h5py.File(path) as h5:
+        h5.visititems(lambda name, item: out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None)
+    return out
+
+
 def run_summary(cli, args, out, ranks=1):
     """`fem-granular run ARGS -o OUT` through ``cli``: it must exit 0 (its stderr is the failure
     message); returns the run's summary.json."""

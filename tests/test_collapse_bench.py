@@ -205,7 +205,8 @@ def test_bench_gate_only_reads_a_folder_and_exits_on_the_verdict(cli, tmp_path, 
 
 def _path_row(case, path, wall, runout, height, goal=None):
     return {"case": case, "label": case, "path": path, "wall_s": wall, "runout": runout, "final_height": height,
-            "runout_tolerance": 0.02, "height_tolerance": 0.01, "goal": goal, "steps": 10, "newton_iterations": 30}
+            "runout_tolerance": 0.02, "height_tolerance": 0.01, "goal": goal, "steps": 10, "newton_iterations": 30,
+            "dofs": 1000}
 
 
 def test_paths_verdict_needs_both_the_speed_up_and_the_accuracy():
@@ -216,11 +217,13 @@ def test_paths_verdict_needs_both_the_speed_up_and_the_accuracy():
     rows = [_path_row("fast", "reference", 80.0, 2.0, 0.5), _path_row("fast", "local error", 10.0, 2.03, 0.503, 8.0),
             _path_row("off", "reference", 80.0, 2.0, 0.5), _path_row("off", "local error", 10.0, 2.05, 0.5, 8.0),
             _path_row("slow", "reference", 80.0, 2.0, 0.5), _path_row("slow", "local error", 20.0, 2.0, 0.5, 8.0),
-            _path_row("slow", "reference, dt_max 0.01", 160.0, 2.1, 0.5)]
+            _path_row("slow", "reference, dt_max 0.01", 160.0, 2.1, 0.5),
+            _path_row("mesh", "reference", 80.0, 2.0, 0.5),
+            _path_row("mesh", "grain-following mesh", 40.0, 2.0, 0.5, 8.0)]
     _compare(rows)
     verdicts = {r["case"]: r["met"] for r in rows if "met" in r}
-    assert verdicts == {"fast": True, "off": False, "slow": False}
+    assert verdicts == {"fast": True, "off": False, "slow": False, "mesh": False}  # (mesh: 2x of 8x)
     slow = rows[5]
     assert slow["speed_up"] == pytest.approx(4.0) and slow["runout_change_finer"] == pytest.approx(2.0 / 2.1 - 1)
     table = "\n".join(_lines(rows, "load 0", 1.0, quick=False))
-    assert table.count("NOT met") == 2 and "+1.50 % (2 %)" in table and "8x" in table
+    assert table.count("NOT met") == 3 and "+1.50 % (2 %)" in table and "8x" in table

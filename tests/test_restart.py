@@ -11,10 +11,9 @@ import subprocess
 import sys
 import time
 
-import h5py
 import numpy as np
 import pytest
-from conftest import CASES, ROOT
+from conftest import CASES, ROOT, csv_columns, h5_datasets
 
 from fem_granular.solve.checkpoint import case_differences, match_points
 
@@ -34,18 +33,6 @@ TIMINGS = ("wall_s", "setup_s", "solve_s", "solve_wall_s")
 def _rows(path):
     with open(path) as handle:
         return list(csv.DictReader(handle))
-
-
-def _columns(path):
-    rows = _rows(path)
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
-
-
-def _h5(path):
-    out = {}
-    with h5py.File(path) as h5:
-        h5.visititems(lambda name, item: out.__setitem__(name, item[()]) if isinstance(item, h5py.Dataset) else None)
-    return out
 
 
 def _summary(folder):
@@ -95,13 +82,13 @@ def test_restarted_collapse_equals_the_uninterrupted_run(collapse):
     assert b["restart"]["step"] == STOP_AT and b["restart"]["t"] > 0 and "restart" not in a
     assert a["steps"] == b["steps"] and a["newton_iterations"] == b["newton_iterations"]
     _assert_same_scalars(a, b, rtol=1e-12)
-    da, db = _columns(full / "diagnostics.csv"), _columns(restarted / "diagnostics.csv")
+    da, db = csv_columns(full / "diagnostics.csv"), csv_columns(restarted / "diagnostics.csv")
     assert list(da) == list(db) and len(da["t"]) == a["steps"] + 1  # continuous: one row per step
     for key in da:
         assert np.allclose(db[key], da[key], rtol=1e-12, atol=1e-15), key
     assert _rows(full / "profiles.csv") == _rows(restarted / "profiles.csv")
     # the XDMF series is rewritten whole: every frame, the ones before the stop included
-    fa, fb = _h5(full / "fields.h5"), _h5(restarted / "fields.h5")
+    fa, fb = h5_datasets(full / "fields.h5"), h5_datasets(restarted / "fields.h5")
     assert sorted(fa) == sorted(fb) and len([k for k in fa if k.startswith("Function/psi/")]) == 4
     for key in fa:
         assert np.allclose(fb[key], fa[key], rtol=1e-12, atol=1e-14), key
@@ -119,7 +106,7 @@ def test_restart_on_two_ranks_from_a_serial_checkpoint(collapse, cli):
     # 2-rank run differs from the serial one by 1e-9 in energy_residual (dolfinx 0.9; 1e-15 with 0.11), and
     # the 2-rank restart from the serial checkpoint equals that plain 2-rank run to 2e-16
     _assert_same_scalars({k: v for k, v in a.items() if k != "newton_iterations"}, b, rtol=1e-6, atol=1e-8)
-    da, db = _columns(root / "full" / "diagnostics.csv"), _columns(two / "diagnostics.csv")
+    da, db = csv_columns(root / "full" / "diagnostics.csv"), csv_columns(two / "diagnostics.csv")
     for key in ("volume", "Ek_r", "Ek_z", "front", "height", "u_max", "energy_residual"):
         assert np.allclose(db[key], da[key], rtol=1e-6, atol=1e-8), key
     assert (root / "serial_checkpoint.partial").exists()  # --output: the source is left as it was

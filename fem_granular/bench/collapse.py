@@ -392,7 +392,8 @@ _LATER_KEYS = {("mesh", "column_factor"): 1.0, ("mesh", "far_factor"): 0.0, ("me
                ("regularisation", "floor_exponent"): 1.0, ("regularisation", "floor"): "lagree",
                ("physics", "stop_length"): 0.0, ("time", "linearisation"): "newton", ("mesh", "file"): "",
                ("time", "control"): "iterations", ("time", "error_tolerance"): 1e-2, ("time", "error_floor"): 1e-3,
-               ("time", "newton_fraction"): 0.2}
+               ("time", "newton_fraction"): 0.2, ("mesh", "follow_grains"): False, ("mesh", "follow_margin"): 4.0,
+               ("mesh", "follow_every"): 40}
 
 
 def _fingerprint(case):
@@ -405,16 +406,19 @@ def _fingerprint(case):
 
 def solve_point(case, comm=MPI.COMM_WORLD):
     """One 2D collapse to arrest (or t_end): headline quantities, cost and where the time went."""
+    from fem_granular.scenes.collapse.report import mesh_summary
     from fem_granular.scenes.collapse.scene import CollapseRun
 
     t0, c0 = time.perf_counter(), time.process_time()
     runner = CollapseRun(case, comm).run()
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     last = runner.rows[-1]
+    meshes = mesh_summary(runner)
     return {"runout": last["runout"], "final_height": last["height"], "t_final": last["t"],
-            "arrested": runner.t_stop is not None, "steps": runner.stepper.step, "dofs": runner.problem.dofs,
-            "wall_s": wall, "cpu_s": cpu,
-            "breakdown": breakdown([runner.problem.solver], comm, {"setup_s": runner.setup_s})}
+            "arrested": runner.t_stop is not None, "steps": runner.stepper.step,
+            "dofs": round(meshes["dofs_mean"]) if meshes["follow_grains"] else runner.problem.dofs,
+            "meshes": meshes.get("meshes", 1), "wall_s": wall, "cpu_s": cpu,
+            "breakdown": breakdown(runner.solvers, comm, {"setup_s": runner.setup_s})}
 
 
 def reference(case, quick, log):

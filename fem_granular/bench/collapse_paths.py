@@ -1,4 +1,5 @@
-"""The collapse's time-step control side by side: the reference path against local error control.
+"""The collapse's solver paths side by side: the reference against local error control and a mesh that
+follows the grains.
 
 `fem-granular bench collapse --paths` runs each case of :data:`PATH_CASES` on each path of
 :data:`PATHS`, one after the other in one process (the JIT warmed first), and reports wall time,
@@ -6,8 +7,9 @@ steps, Newton iterations, runout and final height, the new path's speed-up and i
 from the reference against the goals' tolerances (docs/collapse.md §3.9). ``--quick`` runs the
 seed-scale a = 0.5 only.
 
-reference: dt from Newton's iteration count (target 5), each step to snes_rtol 1e-6; local error:
-dt from BDF2's error estimate, each Newton to a fraction of it (time.control error).
+reference: dt from Newton's iteration count (target 5), each step to snes_rtol 1e-6, on the fixed mesh;
+local error: dt from BDF2's error estimate, each Newton to a fraction of it (time.control error);
+grain-following mesh: the reference's steps on meshes re-made around the grains (mesh.follow_grains).
 """
 
 import time
@@ -21,17 +23,22 @@ PATHS = {
     "reference": ["time.control=iterations"],
     "reference, dt_max 0.01": ["time.control=iterations", "time.dt_max=0.01"],
     "local error": ["time.control=error"],
+    "grain-following mesh": ["time.control=iterations", "mesh.follow_grains=true"],
+    "grain-following mesh, local error": ["time.control=error", "mesh.follow_grains=true"],
 }
+REFERENCES = ("reference", "reference, dt_max 0.01")
 """name: the case overrides of the path (the others at the case's values). The reference at half its dt
 cap shows the reference's own time error, where a case runs it."""
 
 PATH_CASES = [
     # (case file under cases/collapse, label, runout tolerance, height tolerance, speed-up goal, paths)
-    ("lab/a5.yaml", "lab a = 5 (r0/d = 100)", 0.02, 0.01, 8.0, ("reference", "local error")),
-    ("a8.yaml", "seed a = 8 (r0/d = 17.5)", 0.015, 0.01, 5.0, tuple(PATHS)),
+    ("lab/a5.yaml", "lab a = 5 (r0/d = 100)", 0.02, 0.01, 8.0,
+     ("reference", "local error", "grain-following mesh")),
+    ("a8.yaml", "seed a = 8 (r0/d = 17.5)", 0.015, 0.01, 5.0, tuple(PATHS)[:4]),
     ("lab/a2.yaml", "lab a = 2 (r0/d = 100)", 0.02, 0.01, None, tuple(PATHS)),
 ]
-QUICK_CASES = [("a0p5.yaml", "seed a = 0.5 (r0/d = 17.5)", 0.02, 0.01, None, ("reference", "local error"))]
+QUICK_CASES = [("a0p5.yaml", "seed a = 0.5 (r0/d = 17.5)", 0.02, 0.01, None,
+                ("reference", "local error", "grain-following mesh"))]
 
 
 def run(out, log, quick=False):
@@ -49,7 +56,7 @@ def run(out, log, quick=False):
             case, _ = load_case(ROOT / "cases" / "collapse" / file, [*PATHS[path], "output.xdmf=false"])
             point = solve_point(case)
             log(f"[bench] collapse {label}, {path}: runout {point['runout']:.4f}, height {point['final_height']:.4f}, "
-                f"{point['steps']} steps, {point['wall_s']:.1f} s")
+                f"{point['steps']} steps, {point['dofs']} dofs, {point['wall_s']:.1f} s")
             rows.append({"case": file, "label": label, "path": path, "runout_tolerance": runout_tol,
                          "height_tolerance": height_tol, "goal": goal,
                          **{k: v for k, v in point.items() if k != "breakdown"},
@@ -75,24 +82,26 @@ def _compare(rows):
         r["speed_up"] = ref["wall_s"] / r["wall_s"]
         r["runout_change"] = r["runout"] / ref["runout"] - 1
         r["height_change"] = r["final_height"] / ref["final_height"] - 1
-        if r["path"] == "local error":
+        if r["path"] not in REFERENCES:
             accurate = abs(r["runout_change"]) <= r["runout_tolerance"] and abs(r["height_change"]) <= r["height_tolerance"]
             r["met"] = accurate and (r["goal"] is None or r["speed_up"] >= r["goal"])
 
 
 def _lines(rows, load, wall, quick):
-    lines = [f"## Time-step control: the reference path against local error control{' (quick)' if quick else ''}",
+    lines = [f"## Solver paths: the reference against local error control and a grain-following mesh"
+             f"{' (quick)' if quick else ''}",
              "", f"{wall:.0f} s, one process, started at {load}; each run to arrest.", "",
              ("Changes are against the reference (the goals' tolerances in brackets) and, where it ran, against "
               "the reference at dt_max 0.01 (its own time error)."), "",
-             ("| case | path | steps | Newton | wall | speed-up (goal) | runout | change (tol.) | h_inf | change (tol.) |"
-              " vs dt_max 0.01: runout, h_inf | verdict |"), "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             ("| case | path | dofs (mean) | steps | Newton | wall | speed-up (goal) | runout | change (tol.) | h_inf |"
+              " change (tol.) | vs dt_max 0.01: runout, h_inf | verdict |"), "|---" * 13 + "|"]
     for r in rows:
         goal = f" ({r['goal']:g}x)" if r["goal"] and "met" in r else ""
         verdict = "" if "met" not in r else ("met" if r["met"] else "NOT met")
         finer = (f"{100 * r['runout_change_finer']:+.2f} %, {100 * r['height_change_finer']:+.2f} %"
                  if "runout_change_finer" in r else "")
-        lines.append(f"| {r['label']} | {r['path']} | {r['steps']} | {r['newton_iterations']} | {r['wall_s']:.0f} s | "
+        lines.append(f"| {r['label']} | {r['path']} | {r['dofs']} | {r['steps']} | {r['newton_iterations']} | "
+                     f"{r['wall_s']:.0f} s | "
                      f"{r['speed_up']:.2f}x{goal} | {r['runout']:.4f} | {100 * r['runout_change']:+.2f} % "
                      f"({100 * r['runout_tolerance']:g} %) | {r['final_height']:.4f} | "
                      f"{100 * r['height_change']:+.2f} % ({100 * r['height_tolerance']:g} %) | {finer} | {verdict} |")

@@ -41,6 +41,7 @@ from fem_granular.case import CaseError
 from fem_granular.case.blocks import RESULT_NEUTRAL
 from fem_granular.output.run_dir import OutputWriteError, on_rank0, writing
 from fem_granular.solve.stop import SIGNALS
+from fem_granular.solve.transfer import leaves
 
 log = logging.getLogger(__name__)
 
@@ -61,20 +62,6 @@ class RunInterrupted(Exception):
 
 
 # ---- rank-independent Functions --------------------------------------------------------------
-
-def _leaves(V):
-    """[(collapsed space, parent dof indices)] of the leaves of V: V itself when it is not mixed
-    (a blocked vector space is one leaf with its block size), else its sub-spaces, recursively."""
-    if V.num_sub_spaces == 0 or V.dofmap.index_map_bs > 1:
-        size = (V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts) * V.dofmap.index_map_bs
-        return [(V, np.arange(size, dtype=np.int64))]
-    leaves = []
-    for i in range(V.num_sub_spaces):
-        sub, dofs = V.sub(i).collapse()
-        for leaf, inner in _leaves(sub):
-            leaves.append((leaf, np.asarray(dofs, dtype=np.int64).reshape(-1)[inner]))  # 0.11: [map], 0.9: map
-    return leaves
-
 
 def match_points(saved, wanted, tol):
     """Index into ``saved`` of each row of ``wanted`` (equal within ``tol``); -1 where none is.
@@ -122,7 +109,7 @@ class FunctionStore:
     def leaves(self, V):
         key = id(V)
         if key not in self._leaves:
-            self._leaves[key] = (V, _leaves(V))  # keep V alive so its id stays unique
+            self._leaves[key] = (V, leaves(V))  # keep V alive so its id stays unique
         return self._leaves[key][1]
 
     def gather(self, functions, prefix):
@@ -449,7 +436,9 @@ class Checkpointer:
         self.parts[name] = (save, load)
 
     def attach(self, stepper):
+        """The stepper and its history's Functions (again after it was rebound to a new mesh)."""
         self.stepper = stepper
+        self.store = FunctionStore(self.comm)  # (spaces of an earlier mesh are let go)
         history = stepper.history
         levels = [("u", history.u), ("u_n", history.u_n), ("u_nm1", history.u_nm1)]
         if history.u_nm2 is not None:
@@ -539,22 +528,38 @@ class Checkpointer:
         self.comm.barrier()
 
     # ---- reading ----
-    def restore(self):
-        """Load the latest checkpoint of the folder into the stepper, the Functions and the parts."""
+    def _latest(self):
+        """(path, arrays, meta) of the latest checkpoint that reads."""
         path, _, _ = latest_readable(self.run_folder)  # the one check_restart chose and warned about
         if path is None:
             raise CheckpointError(f"checkpoint: none that reads in {self.folder}")
         with np.load(path, allow_pickle=False) as data:
             arrays = dict(data)
-        meta = json.loads(str(arrays.pop("meta")))
+        return path, arrays, json.loads(str(arrays.pop("meta")))
+
+    @staticmethod
+    def _part(name, arrays, meta):
+        prefix = f"part.{name}."
+        values = dict(meta["parts"].get(name, {}))
+        values.update({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
+        return values
+
+    def peek(self, name):
+        """Part ``name`` of the latest checkpoint, before :meth:`restore` (what a scene needs to build the
+        restored run's mesh)."""
+        path, arrays, meta = self._latest()
+        if name not in meta["parts"] and not any(k.startswith(f"part.{name}.") for k in arrays):
+            raise CheckpointError(f"checkpoint {path}: no part {name!r} in it (written by another set-up)")
+        return self._part(name, arrays, meta)
+
+    def restore(self):
+        """Load the latest checkpoint of the folder into the stepper, the Functions and the parts."""
+        path, arrays, meta = self._latest()
         self.store.scatter(self.functions, arrays, "fn.", f"checkpoint {path}")
         self.stepper.restore(meta["stepper"])
         for name, (_, load) in self.parts.items():
-            prefix = f"part.{name}."
-            values = dict(meta["parts"].get(name, {}))
-            values.update({k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)})
             try:
-                load(values)
+                load(self._part(name, arrays, meta))
             except (KeyError, ValueError, TypeError, IndexError, AttributeError) as error:
                 raise CheckpointError(f"checkpoint {path}: its part {name!r} does not load ({type(error).__name__}: "
                                       f"{error}; a damaged or edited checkpoint)") from None

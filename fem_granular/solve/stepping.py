@@ -266,6 +266,17 @@ class TimeStepper:
         self.history.steps_kept = state["steps_kept"]
         self.finished_by = state["finished_by"]
 
+    def rebind(self, solver, history):
+        """Go on with ``solver`` and ``history``: the same unknowns on a new mesh, their levels already
+        carried over (called from ``on_step``; the next step is solved there)."""
+        for flag in ("interruptible", "rounding_level_ok", "update_test"):
+            setattr(solver, flag, getattr(self.solver, flag))
+        if self.control.error is not None:
+            history.keep_third_level()
+        self.solver, self.history = solver, history
+        if self.checkpoint is not None:
+            self.checkpoint.attach(self)
+
     def run(self):
         if self.finished_by == "on_step":
             return self.t  # restored from a run that its own stop condition ended

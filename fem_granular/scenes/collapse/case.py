@@ -159,6 +159,13 @@ class Mesh(Strict):
                               "1", gt=0, le=4)
     height: float = key(0.0, "box height; 0 = 1.1 a + 0.3", "r0", "Z", ge=0)
     band: float = key(0.0, "height of the fine band along the bed; 0 = min(a, 1) + 0.1", "r0", ge=0)
+    follow_grains: bool = key(False, "re-make the mesh around the grains as they move: fine only where they are and "
+                              "where they are going, (u, p) interpolated onto each new mesh (docs/collapse.md §4.4); "
+                              "false: the built-in mesh for the whole run")
+    follow_margin: float = key(4.0, "follow_grains: fine cells between the grains and the edge of the fine zone",
+                               "1", ge=2, le=40)
+    follow_every: int = key(40, "follow_grains: steps between checks whether the grains have left enough fine cells "
+                            "for a coarser mesh; also the look-ahead ahead of the front", "1", ge=1, le=10000)
     degree: Literal[2] = key(2, "velocity degree (Taylor-Hood P2/P1)")
     quadrature_degree: int = key(6, "quadrature degree of the (u, p) forms and diagnostics", "1", ge=2, le=10)
 
@@ -261,6 +268,10 @@ class Case(Strict):
             raise ValueError(
                 f"mesh.h_over_d = {m.h_over_d}: finer than d/4 under the {ph.law} law, which is ill posed at low I "
                 f"(Barker et al. 2015): results would depend on the grid without converging; use law: {posed}")
+        if m.follow_grains and (m.file or self.interface.method != "markers"):
+            what = f"mesh.file = {m.file}" if m.file else f"interface.method = {self.interface.method}"
+            raise ValueError(f"mesh.follow_grains needs the built-in mesh and interface.method: markers (the markers "
+                             f"carry the grains to each new mesh), not {what}")
         if self.time.dt_max < self.time.dt:
             raise ValueError(f"time.dt_max = {self.time.dt_max} must be >= time.dt = {self.time.dt}")
         if self.time.dt_min > self.time.dt:

@@ -265,5 +265,11 @@ class MarkerInterface:
         self.cells = np.where(original >= 0, local_of[np.maximum(original, 0)], -1).astype(np.int32)
         self.spacing, self.lost = state["marker_spacing"], state["markers_lost"]
 
+    def take(self, other):
+        """The markers of ``other`` (another mesh's interface), located afresh here; psi re-made."""
+        self.x, self.volume, self.spacing = other.x.copy(), other.volume.copy(), other.spacing
+        self.cells = None
+        self.update_psi()
+
     def total_volume(self):
         return float(self.volume.sum())

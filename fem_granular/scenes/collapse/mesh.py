@@ -18,12 +18,14 @@ BOUNDARIES = {"axis": AXIS, "bed": BASE, "wall": WALL, "top": TOP}
 
 
 def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None,
-                     far_distance=1.0):
+                     far_distance=1.0, boxes=None):
     """Add the box and its size fields to the current gmsh model (no meshing): h_fine in the band
     z < band along the bed, h_column (default h_fine) in the column above it, h_coarse elsewhere.
 
     With h_far > h_coarse the light phase beyond the grains' reach (the column and the band, each
     with its transition layer) coarsens further, linearly to h_far over ``far_distance``.
+    ``boxes`` replaces those size fields: (x_min, x_max, y_min, y_max, v_in, v_out, thickness) tuples
+    (a mesh that follows the grains, follow.GrainZone.boxes).
     """
     occ = gmsh.model.occ
     occ.addRectangle(0.0, 0.0, 0.0, width, height)
@@ -49,16 +51,19 @@ def build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band,
 
     fields = []
 
-    def box(x_max, y_max, inside, outside, thickness):
+    def box(x_min, x_max, y_min, y_max, inside, outside, thickness):
         f = gmsh.model.mesh.field.add("Box")
         gmsh.model.mesh.field.setNumber(f, "VIn", inside)
         gmsh.model.mesh.field.setNumber(f, "VOut", outside)
-        for name, value in (("XMin", -1.0), ("XMax", x_max), ("YMin", -1.0), ("YMax", y_max)):
+        for name, value in (("XMin", x_min), ("XMax", x_max), ("YMin", y_min), ("YMax", y_max)):
             gmsh.model.mesh.field.setNumber(f, name, value)
         gmsh.model.mesh.field.setNumber(f, "Thickness", thickness)
         fields.append(f)
 
-    for region in size_boxes(width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance):
+    if boxes is None:
+        boxes = [(-1.0, x_max, -1.0, y_max, *rest) for x_max, y_max, *rest in
+                 size_boxes(width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance)]
+    for region in boxes:
         box(*region)
     smallest = gmsh.model.mesh.field.add("Min")
     gmsh.model.mesh.field.setNumbers(smallest, "FieldsList", fields)
@@ -80,18 +85,19 @@ def case_mesh(case, comm=MPI.COMM_WORLD):
 
 
 def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column=None, h_far=None, far_distance=1.0,
-                  comm=MPI.COMM_WORLD):
-    """(mesh, facet_tags) of the collapse box."""
+                  boxes=None, comm=MPI.COMM_WORLD):
+    """(mesh, facet_tags) of the collapse box (``boxes``: see build_gmsh_model)."""
     import gmsh
 
     from fem_granular.case.size import describe_size, lu_bytes
     from fem_granular.scenes.collapse.size import dofs_of_cells, estimate_cells
 
-    cells = estimate_cells(width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance)
-    dofs = dofs_of_cells(cells)
-    log.info("building mesh: %s (gmsh, %.3g x %.3g r0, h = %.3g to %.3g)",
-             describe_size({"cells": cells, "dofs": dofs, "bytes": lu_bytes(dofs, "collapse", comm.size)}),
-             width, height, h_fine, max(h_far or h_coarse, h_coarse))
+    if boxes is None:  # (a re-made mesh is logged by its maker)
+        cells = estimate_cells(width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance)
+        dofs = dofs_of_cells(cells)
+        log.info("building mesh: %s (gmsh, %.3g x %.3g r0, h = %.3g to %.3g)",
+                 describe_size({"cells": cells, "dofs": dofs, "bytes": lu_bytes(dofs, "collapse", comm.size)}),
+                 width, height, h_fine, max(h_far or h_coarse, h_coarse))
 
     initialised = gmsh.isInitialized()
     if not initialised:
@@ -99,7 +105,8 @@ def collapse_mesh(width, height, h_fine, h_coarse, column_height, band, h_column
     gmsh.option.setNumber("General.Terminal", 0)
     gmsh.model.add("collapse")
     if comm.rank == 0:
-        build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance)
+        build_gmsh_model(gmsh, width, height, h_fine, h_coarse, column_height, band, h_column, h_far, far_distance,
+                         boxes)
         gmsh.model.mesh.generate(2)
     msh, _, facets = gmsh_model_to_mesh(gmsh.model, comm, 0, gdim=2)
     gmsh.model.remove()

@@ -25,6 +25,7 @@ from fem_granular.scenes.collapse.rheology import parameter_values, regularised_
 from fem_granular.scenes.collapse.size import mesh_sizes
 from fem_granular.solve import NonlinearSolver
 from fem_granular.solve.stepping import TimeHistory
+from fem_granular.solve.transfer import Transfer
 
 # Collapse defaults under the case's own options: a transient residual reaches 1e-12 only by luck, and
 # rtol 1e-6 moves the a = 8 runout by 1e-6 and its height by 1e-4 of 1e-8's, with 15 % fewer Newton iterations.
@@ -112,6 +113,26 @@ class CollapseProblem:
         self.interface = make_interface(case, self.psi, self.velocity, self.geom, self.h_fine,
                                         case.solver.petsc_options)
         self.diagnostics = Diagnostics(self)
+
+    def take_state(self, old):
+        """Continue ``old``, the same case on another mesh of the box (mesh.follow_grains): (u, p) at every
+        time level interpolated onto this mesh, the markers carried over (psi re-made from them, so the
+        granular volume is kept to round-off), the diagnostics' running values."""
+        transfer = Transfer(self.W, old.W)
+        if old.history.u_nm2 is not None:
+            self.history.keep_third_level()
+        for name in ("u_n", "u_nm1", "u_nm2"):
+            source = getattr(old.history, name)
+            if source is not None:
+                transfer(source, getattr(self.history, name))
+        self.w.x.array[:] = self.history.u_n.x.array  # (the last accepted step)
+        self.history.steps_kept = old.history.steps_kept
+        self.interface.take(old.interface)
+        self.diagnostics.volume0, self.diagnostics.Ep0 = old.diagnostics.volume0, old.diagnostics.Ep0
+        self.diagnostics.dissipated = old.diagnostics.dissipated
+        self.velocity.x.array[:] = self.w.x.array[self.V_dofs]
+        self.velocity.x.scatter_forward()
+        self.update_static_friction()
 
     def _conditions(self, base):
         msh, facets = self.mesh, self.facets

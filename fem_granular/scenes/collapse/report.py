@@ -30,6 +30,24 @@ def laws(a, geometry="axisymmetric"):
     return out
 
 
+def mesh_summary(runner):
+    """The meshes of a run that follows the grains: how many, their mean size over the steps, the time to make them."""
+    if runner.follower is None:
+        return {"follow_grains": False}
+    steps = [row[0] for row in runner.meshes] + [runner.stepper.step]
+    weights = np.maximum(np.diff(steps), 0)
+    dofs = np.array([row[3] for row in runner.meshes], dtype=float)
+    mean = float((weights * dofs).sum() / weights.sum()) if weights.sum() else float(dofs[-1])
+    return {"follow_grains": True, "meshes": len(runner.meshes), "dofs_mean": mean,
+            "dofs_max": int(dofs.max()), "remesh_s": runner.follower.remesh_s,
+            "field_files": [fields_file(i) for i in range(len(runner.meshes))] if runner.case.output.xdmf else []}
+
+
+def fields_file(mesh_index):
+    """The XDMF file of a run's mesh ``mesh_index`` (0: the only one, unless the mesh follows the grains)."""
+    return "fields.xdmf" if mesh_index == 0 else f"fields_mesh{mesh_index:03d}.xdmf"
+
+
 def _time_mean(rows, name):
     return sum(row[name] * row["dt"] for row in rows) / max(rows[-1]["t"], 1e-300)
 
@@ -41,23 +59,34 @@ class Report:
         self.profiles = []  # (t, r, core thickness, psi thickness)
 
     def attach(self, runner):
-        """Hook the XDMF writer and the profile snapshots to the run's frames."""
-        pb = runner.problem
-        geom = pb.geom
-        I = regularised_inertial_number(geom.gamma_dot_sq(pb.u), pb.pressure, pb.p)
-        core = forms.clamp01(pb.psi)
-        if self.case.output.xdmf:
-            fields = {"velocity": ufl.as_vector((pb.u[0], pb.u[1])), "pressure": pb.pressure, "psi": pb.psi,
-                      "I": core * I, "mu_I": core * friction(I, pb.p)}
-            self.writer = FieldWriter(self.run_dir.path("fields.xdmf"), pb.mesh, fields, cell_fields=("I", "mu_I"))
+        """Hook the XDMF writer and the profile snapshots to the run's frames (a new XDMF file for each
+        mesh a run that follows the grains makes: fields.xdmf, then fields_mesh001.xdmf, ...)."""
+        self.mesh_index = 0 if runner.follower is None else runner.follower.meshes - 1
+        self.frame_mesh = []  # the mesh index of every frame
+        self._open_fields(runner.problem, self.mesh_index)
+        runner.on_mesh.append(self._open_fields)
 
         def frame(t):
             if self.writer is not None:
                 self.writer.write(t)
-            r, thick, smeared = pb.diagnostics.thicknesses()
+            r, thick, smeared = runner.problem.diagnostics.thicknesses()
             self.profiles.append((t, r, thick, smeared))
+            self.frame_mesh.append(self.mesh_index)
 
         runner.on_frame = frame
+
+    def _open_fields(self, pb, index):
+        if not self.case.output.xdmf:
+            return
+        if self.writer is not None:
+            self.writer.close()
+        geom = pb.geom
+        I = regularised_inertial_number(geom.gamma_dot_sq(pb.u), pb.pressure, pb.p)
+        core = forms.clamp01(pb.psi)
+        fields = {"velocity": ufl.as_vector((pb.u[0], pb.u[1])), "pressure": pb.pressure, "psi": pb.psi,
+                  "I": core * I, "mu_I": core * friction(I, pb.p)}
+        self.writer = FieldWriter(self.run_dir.path(fields_file(index)), pb.mesh, fields, cell_fields=("I", "mu_I"))
+        self.mesh_index = index
 
     def write_history(self, runner):
         rows = runner.rows
@@ -80,6 +109,10 @@ class Report:
                 columns["thickness"].append(thick[i])
                 columns["thickness_psi"].append(smeared[i])
         run_dir.write_csv("profiles.csv", columns)
+        if runner.follower is not None:
+            from fem_granular.scenes.collapse.scene import MESH_COLUMNS
+
+            run_dir.write_csv("meshes.csv", {k: list(v) for k, v in zip(MESH_COLUMNS, zip(*runner.meshes))})
 
         a = case.physics.aspect_ratio
         reference = laws(a, case.physics.geometry)
@@ -91,7 +124,7 @@ class Report:
             "finished_by": "arrest" if runner.t_stop is not None else runner.stepper.finished_by,
             "t_front_stop": front_stop_time([row["t"] for row in runner.rows], [row["front"] for row in runner.rows]),
             "mass_drift": drift, "steps": runner.stepper.step, "rejected_steps": runner.stepper.rejected,
-            "newton_iterations": runner.stepper.newton_iterations, "dofs": pb.dofs,
+            "newton_iterations": runner.stepper.newton_iterations, "dofs": pb.dofs, **mesh_summary(runner),
             "interface": case.interface.method, "psi_dofs": pb.Q.dofmap.index_map.size_global, "h": pb.h_fine,
             "h_over_d": case.mesh.h_over_d, "column_factor": case.mesh.column_factor,
             "far_factor": case.mesh.far_factor, "box_width": case.box()[0],

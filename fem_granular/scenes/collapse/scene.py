@@ -9,17 +9,22 @@ below ``time.arrest_energy`` E_p(0) (docs/collapse.md §3.10), or at ``t_end``.
 import logging
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 from mpi4py import MPI
 
 from fem_granular.errors import AdmissibilityError
 from fem_granular.output.log import Progress
+from fem_granular.scenes.collapse.follow import MeshFollower
 from fem_granular.scenes.collapse.problem import CollapseProblem
 from fem_granular.solve.checkpoint import Checkpointer, rows_from_arrays, rows_to_arrays
 from fem_granular.solve.stepping import LocalErrorControl, StepControl, SteppingError, TimeStepper
 
 log = logging.getLogger("fem_granular.collapse")
+
+MESH_COLUMNS = ("step", "t", "cells", "dofs", "seconds")
+"""meshes.csv (mesh.follow_grains): each mesh's first step and time, its size and the seconds it took to make."""
 
 
 class CollapseRun:
@@ -29,7 +34,20 @@ class CollapseRun:
         self.case = case
         self.comm = comm
         t0 = time.perf_counter()
-        self.problem = CollapseProblem(case, comm)
+        self.follower = MeshFollower(case) if case.mesh.follow_grains else None
+        self.on_mesh = []  # callbacks (problem, mesh index) after the mesh was re-made
+        self.meshes = []  # (step, t, cells, dofs, seconds) of every mesh made by the follower
+        if self.follower is None:
+            self.problem = CollapseProblem(case, comm)
+        else:
+            follower = self.follower
+            if checkpoint is not None and checkpoint.resuming:  # the checkpoint's mesh, re-made from its zone
+                follower.restore(checkpoint.peek("collapse"))
+                zone = follower.zone
+            else:
+                zone = follower.initial_zone()
+            self.problem = CollapseProblem(case, comm, *follower.mesh(zone, comm, follower.checked))
+        self.solvers = [self.problem.solver]  # every mesh's, for their timings (a left mesh's: its timings only)
         self.setup_s = time.perf_counter() - t0
         self.rows = []
         self.on_frame = on_frame
@@ -48,6 +66,9 @@ class CollapseRun:
         state.update(t_stop=self.t_stop, next_frame=self.next_frame, volume0=d.volume0, Ep0=d.Ep0,
                      dissipated=d.dissipated)
         state.update(pb.interface.state())
+        if self.follower is not None:
+            state.update(self.follower.state())
+            state.update({f"mesh.{k}": np.array(v) for k, v in zip(MESH_COLUMNS, zip(*self.meshes))})
         return state
 
     def _restore(self, state):
@@ -58,6 +79,8 @@ class CollapseRun:
         d.volume0, d.Ep0, d.dissipated = state["volume0"], state["Ep0"], state["dissipated"]
         pb.interface.restore(state)
         pb.update_static_friction()
+        if self.follower is not None:
+            self.meshes[:] = [tuple(row) for row in zip(*(state[f"mesh.{k}"].tolist() for k in MESH_COLUMNS))]
 
     def _check(self, row, t):
         diag = self.case.diagnostics
@@ -109,7 +132,39 @@ class CollapseRun:
             self.t_stop = t
             log.info("collapse: arrested at t = %.4g (E_k/E_p(0) = %.2e)", t, row["Ek_core"])
             return True
+        if self.follower is not None:
+            zone = self.follower.due(step, pb.interface.x, pb.speed_max(), dt)
+            if zone is not None:
+                self.remesh(zone, step, t)
         return False
+
+    def remesh(self, zone, step, t):
+        """Go on from step ``step`` on a mesh made around ``zone`` (mesh.follow_grains)."""
+        t0 = time.perf_counter()
+        old = self.problem
+        new = CollapseProblem(self.case, self.comm, *self.follower.mesh(zone, self.comm, step))
+        new.take_state(old)
+        self.problem = new
+        self.solvers[-1] = SimpleNamespace(timings=dict(old.solver.timings))  # (the old mesh is let go)
+        self.solvers.append(new.solver)
+        self.stepper.rebind(new.solver, new.history)
+        if self.stepper.control.error is not None:
+            self.stepper.control.error.dofs = new.velocity_dofs()
+        if self.checkpoint is not None:
+            self.checkpoint.add_function("psi", new.psi)
+        cells = self.comm.allreduce(new.mesh.topology.index_map(2).size_local)
+        seconds = time.perf_counter() - t0
+        self.follower.remesh_s += seconds
+        self._record_mesh(step, t, seconds)
+        log.info("collapse: mesh %d made around the grains at t = %.4g (step %d): %d cells, %d dofs, %.2g s",
+                 self.follower.meshes - 1, t, step, cells, new.dofs, seconds)
+        for callback in self.on_mesh:
+            callback(new, self.follower.meshes - 1)
+
+    def _record_mesh(self, step, t, seconds):
+        pb = self.problem
+        cells = self.comm.allreduce(pb.mesh.topology.index_map(2).size_local)
+        self.meshes.append((step, t, cells, pb.dofs, seconds))
 
     def run(self):
         case, pb = self.case, self.problem
@@ -120,7 +175,7 @@ class CollapseRun:
                                       newton_fraction=tm.newton_fraction)
         control = StepControl(dt=tm.dt, dt_min=tm.dt_min, dt_max=tm.dt_max, adaptive=tm.adaptive,
                               target_iterations=tm.target_iterations, error=error)
-        cfl = (lambda: tm.cfl * pb.h_min / max(pb.speed_max(), 1e-12)) if tm.cfl > 0 else None
+        cfl = (lambda: tm.cfl * self.problem.h_min / max(self.problem.speed_max(), 1e-12)) if tm.cfl > 0 else None
         progress = Progress(log, "collapse", every=max(1, int(0.1 / tm.dt_max)), t_end=case.end_time())
         self.stepper = TimeStepper(pb.solver, pb.history, control, tm.scheme, t_end=case.end_time(),
                                    on_step=self.on_step, cfl_cap=cfl, progress=progress, max_steps=tm.max_steps,
@@ -129,6 +184,8 @@ class CollapseRun:
             self.checkpoint.restore()
         else:
             pb.initial_state()
+            if self.follower is not None:
+                self._record_mesh(0, 0.0, self.setup_s)
             self.record(0, 0.0, 0.0, 0)
             if self.on_frame is not None:
                 self.on_frame(0.0)
@@ -170,7 +227,8 @@ def run(case, run_dir):
 
 def checkpoint_frames(report, runner, checkpoint):
     """Store every XDMF frame and the thickness profiles with the checkpoints, so a restarted run
-    rewrites fields.xdmf and profiles.csv whole (frames after the checkpoint are dropped)."""
+    rewrites its XDMF file and profiles.csv whole (frames after the checkpoint are dropped). A run that
+    follows the grains rewrites the file of its current mesh: those of earlier meshes are complete."""
     write_frame = runner.on_frame
 
     def frame(t):
@@ -182,18 +240,23 @@ def checkpoint_frames(report, runner, checkpoint):
         profiles = report.profiles
         return {"frames": len(profiles), "t": np.array([p[0] for p in profiles]),
                 "r": profiles[0][1] if profiles else np.zeros(0),
-                "thickness": np.array([p[2] for p in profiles]), "thickness_psi": np.array([p[3] for p in profiles])}
+                "thickness": np.array([p[2] for p in profiles]), "thickness_psi": np.array([p[3] for p in profiles]),
+                "frame_mesh": np.array(report.frame_mesh, dtype=np.int64)}
 
     def restore(saved):
         count = saved["frames"]
         report.profiles[:] = [(t, saved["r"], saved["thickness"][i], saved["thickness_psi"][i])
                               for i, t in enumerate(saved["t"].tolist())]
+        report.frame_mesh[:] = saved.get("frame_mesh", np.zeros(count, dtype=np.int64)).tolist()
         if report.writer is not None:
             targets = [target for target, _ in report.writer.targets]
             for index in range(count):
+                if report.frame_mesh[index] != report.mesh_index:
+                    continue
                 t = checkpoint.load_frame(index, targets)
                 if t is None:
-                    log.warning("restart: frame %d was not stored (output.xdmf was off): fields.xdmf lacks it", index)
+                    log.warning("restart: frame %d was not stored (output.xdmf was off): %s lacks it", index,
+                                report.writer.stem + ".xdmf")
                     continue
                 for target in targets:
                     report.writer.file.write_function(target, t)
