@@ -122,9 +122,9 @@ def _parser():
                             "which the full bench also runs) or seed (r0/d = 17.5, cases/collapse/sweep_a.yaml: "
                             "reported, not gated); its points are read from --from DIR or run")
     bench.add_argument("--paths", action="store_true",
-                       help="collapse: only its time-step controls side by side, the reference (Newton's iteration "
-                            "count) against local error control, on lab a = 5, seed a = 8 and lab a = 2 (--quick: "
-                            "seed a = 0.5)")
+                       help="collapse: only its solver paths side by side, the reference (Newton's iteration "
+                            "count, the fixed mesh) against local error control and a grain-following mesh, on lab "
+                            "a = 5, seed a = 8 and lab a = 2 (--quick: seed a = 0.5)")
     stability = sub.add_parser("stability", help="stability map of a scene: where its methods converge or stop, and why")
     stability.add_argument("scene", choices=with_stability())
     stability.add_argument("--quick", action="store_true", help="a coarse grid (for CI)")
@@ -381,7 +381,7 @@ def cmd_bench(args):
     if args.paths:
         if args.scene != "collapse" or extra:
             given = args.scene + (" with --from/--gate" if extra else "")
-            raise CaseError(f"bench --paths: the collapse's time-step controls, alone (given: {given}); allowed: "
+            raise CaseError(f"bench --paths: the collapse's solver paths, alone (given: {given}); allowed: "
                             "bench collapse --paths [--quick]")
         extra["paths"] = True
     if args.ranks_per_point is not None:
@@ -396,7 +396,7 @@ def cmd_bench(args):
                                                     log=lambda line: _print0(line, file=sys.stderr), **extra))
     _print0(f"bench: report in {out / 'report.md'}", file=sys.stderr)
     if isinstance(result, dict) and result.get("passed") is False:  # a gate, or the paths' goals, failed
-        what = "a time-step control missed its goal" if args.paths else "the gate FAILED"
+        what = "a solver path missed its goal" if args.paths else "the gate FAILED"
         _print0(f"bench: {what} (report.md lists each check)", file=sys.stderr)
         return 1
     return 0

@@ -3,6 +3,7 @@ reaches ahead of the front, the meshes are fine only there, the grains' volume c
 round-off, the run stays with the fixed mesh's, one XDMF file per mesh, and a restart equals the run."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -86,13 +87,18 @@ STOP_AT = 40
 
 @pytest.fixture(scope="module")
 def followed(tmp_path_factory, cli):
-    """A run that follows the grains, the same on the fixed mesh, and the first stopped and restarted."""
+    """A run that follows the grains, the same on the fixed mesh, and the first stopped and restarted, in
+    serial and on 2 ranks."""
     root = tmp_path_factory.mktemp("follow")
     for name, extra in (("full", []), ("fixed", ["--set", "mesh.follow_grains=false"]),
                         ("cut", ["--set", f"stop_after_steps={STOP_AT}"])):
         result = cli(["run", A1, *FOLLOW, *extra, "-o", root / name])
         assert result.returncode == (4 if name == "cut" else 0), result.stderr
+    shutil.copytree(root / "cut.partial", root / "serial_checkpoint.partial")
     result = cli(["run", A1, *FOLLOW, "--restart", root / "cut.partial"])
+    assert result.returncode == 0, result.stderr
+    result = cli(["run", A1, *FOLLOW, "--restart", root / "serial_checkpoint.partial", "-o", root / "two_ranks"],
+                 ranks=2)
     assert result.returncode == 0, result.stderr
     return root
 
@@ -134,6 +140,18 @@ def test_a_restart_on_a_re_made_mesh_equals_the_run(followed):
         assert sorted(fa) == sorted(fb), name
         for key in fa:
             assert np.allclose(fb[key], fa[key], rtol=1e-12, atol=1e-14), (name, key)
+
+
+def test_two_ranks_restarted_from_a_serial_checkpoint_make_the_same_meshes_and_flow(followed):
+    """The meshes are made on rank 0 and distributed: the same cells on 2 ranks, the same steps, the flow to
+    solver tolerance (a plain 2-rank run differs from the serial one by 1e-11 here)."""
+    a = json.loads((followed / "full" / "summary.json").read_text())
+    b = json.loads((followed / "two_ranks" / "summary.json").read_text())
+    assert b["provenance"]["mpi_ranks"] == 2 and b["steps"] == a["steps"] and b["meshes"] == a["meshes"]
+    assert np.array_equal(csv_columns(followed / "two_ranks" / "meshes.csv")["cells"],
+                          csv_columns(followed / "full" / "meshes.csv")["cells"])
+    for key in ("runout", "final_height", "runout_volume_99", "Ek_final"):
+        assert b[key] == pytest.approx(a[key], rel=1e-6), key
 
 
 @pytest.mark.parametrize("setting, named", [("interface.method=levelset", "interface.method = levelset"),

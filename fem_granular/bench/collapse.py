@@ -313,7 +313,7 @@ def _depth_averaged_lines(rows):
 
 def run(out, quick=False, log=print, source=None, which=None, groups=None, paths=False):
     """The whole bench; with ``which`` (a key of SWEEPS) only the gate over that sweep (its runs on
-    ``groups``, a ``parallel.Groups``); with ``paths`` only the time-step controls side by side
+    ``groups``, a ``parallel.Groups``); with ``paths`` only the solver paths side by side
     (bench/collapse_paths.py)."""
     out = Path(out)
     comm = MPI.COMM_WORLD
@@ -326,7 +326,7 @@ def run(out, quick=False, log=print, source=None, which=None, groups=None, paths
         rows, lines, passed = collapse_paths.run(out, log, quick)
         if comm.rank == 0:
             command = f"fem-granular bench collapse --paths{' --quick' if quick else ''}"
-            (out / "report.md").write_text("\n".join(["# Collapse: time-step control", "",
+            (out / "report.md").write_text("\n".join(["# Collapse: solver paths", "",
                                                       f"`{command}`: {time.perf_counter() - t0:.0f} s.", "", *lines]))
         return {"paths": rows, "passed": passed}
     if which is not None:

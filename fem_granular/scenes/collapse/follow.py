@@ -27,12 +27,8 @@ CLEARANCE = 2.0
 
 
 class GrainZone:
-    """Where a re-made mesh is fine, from marker positions ``x`` (n x 2 or 3, r0 units).
-
-    Over each r bin of width 2h: from the bed to the highest marker of the bins within ``margin``, plus
-    ``margin``, rounded up to a whole cell; beyond the front, as high as the front's bin for ``margin``
-    + ``ahead`` more. ``sizes``: mesh_sizes(case); ``width``, ``height``: the box.
-    """
+    """Where a re-made mesh is fine: from the bed up to ``top`` over each r bin of width 2h (r0 units;
+    -inf where the zone has nothing). ``sizes``: mesh_sizes(case); ``width``: the box's."""
 
     def __init__(self, top, sizes, width):
         self.sizes = sizes
@@ -45,6 +41,9 @@ class GrainZone:
 
     @classmethod
     def around(cls, x, sizes, width, height, margin, ahead=0.0):
+        """The zone of markers at ``x`` (n x 2 or 3): over each bin, the highest marker of the bins within
+        ``margin``, plus ``margin``, rounded up to a whole cell; beyond the front, the front bin's height for
+        ``margin`` + ``ahead`` more; at most the box's ``height``."""
         zone = cls(None, sizes, width)
         h = sizes["h_fine"]
         top = zone.top.copy()

@@ -152,19 +152,20 @@ class CollapseRun:
             self.stepper.control.error.dofs = new.velocity_dofs()
         if self.checkpoint is not None:
             self.checkpoint.add_function("psi", new.psi)
-        cells = self.comm.allreduce(new.mesh.topology.index_map(2).size_local)
         seconds = time.perf_counter() - t0
         self.follower.remesh_s += seconds
-        self._record_mesh(step, t, seconds)
+        cells = self._record_mesh(step, t, seconds)
         log.info("collapse: mesh %d made around the grains at t = %.4g (step %d): %d cells, %d dofs, %.2g s",
                  self.follower.meshes - 1, t, step, cells, new.dofs, seconds)
         for callback in self.on_mesh:
             callback(new, self.follower.meshes - 1)
 
     def _record_mesh(self, step, t, seconds):
+        """A row of meshes.csv for the current mesh; returns its cells."""
         pb = self.problem
         cells = self.comm.allreduce(pb.mesh.topology.index_map(2).size_local)
         self.meshes.append((step, t, cells, pb.dofs, seconds))
+        return cells
 
     def run(self):
         case, pb = self.case, self.problem
