@@ -418,7 +418,7 @@ def solve_point(case, comm=MPI.COMM_WORLD):
             "arrested": runner.t_stop is not None, "steps": runner.stepper.step,
             "dofs": round(meshes["dofs_mean"]) if meshes["follow_grains"] else runner.problem.dofs,
             "meshes": meshes.get("meshes", 1), "wall_s": wall, "cpu_s": cpu,
-            "breakdown": breakdown(runner.solvers, comm, {"setup_s": runner.setup_s})}
+            "breakdown": breakdown([runner.problem.solver], comm, {"setup_s": runner.setup_s})}
 
 
 def reference(case, quick, log):

@@ -266,12 +266,19 @@ class TimeStepper:
         self.history.steps_kept = state["steps_kept"]
         self.finished_by = state["finished_by"]
 
-    def rebind(self, solver, history):
+    def rebind(self, solver, history, error_dofs=None):
         """Go on with ``solver`` and ``history``: the same unknowns on a new mesh, their levels already
-        carried over (called from ``on_step``; the next step is solved there)."""
+        carried over (called from ``on_step``; the next step is solved there). The new solver takes over
+        the old one's flags and adds its timings to its own; ``error_dofs``: the local error control's
+        dofs on the new mesh (needed with one)."""
         for flag in ("interruptible", "rounding_level_ok", "update_test"):
             setattr(solver, flag, getattr(self.solver, flag))
+        for key, value in self.solver.timings.items():
+            solver.timings[key] += value
         if self.control.error is not None:
+            if error_dofs is None:
+                raise ValueError("rebind: the local error control needs the new mesh's error_dofs")
+            self.control.error.dofs = error_dofs
             history.keep_third_level()
         self.solver, self.history = solver, history
         if self.checkpoint is not None:

@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from fem_granular.solve.checkpoint import rows_from_arrays, rows_to_arrays
+
 log = logging.getLogger("fem_granular.collapse")
 
 AHEAD = 1.5
@@ -118,9 +120,19 @@ class MeshFollower:
         self.margin = case.mesh.follow_margin * self.h
         self.every = case.mesh.follow_every
         self.zone = None
-        self.meshes = 0  # made so far
         self.checked = 0
-        self.remesh_s = 0.0
+        self.rows = []  # meshes.csv: per mesh made, its first step and time, cells, dofs and seconds to make
+
+    def record(self, step, t, problem, seconds):
+        """A row of meshes.csv for ``problem``'s mesh (collective); returns its index."""
+        cells = problem.mesh.comm.allreduce(problem.mesh.topology.index_map(2).size_local)
+        self.rows.append({"step": step, "t": t, "cells": cells, "dofs": problem.dofs, "seconds": seconds})
+        return len(self.rows) - 1
+
+    @property
+    def remesh_s(self):
+        """The seconds spent making meshes after the first."""
+        return sum(row["seconds"] for row in self.rows[1:])
 
     def zone_of(self, x, ahead=0.0):
         return GrainZone.around(x, self.sizes, self.width, self.height, self.margin, ahead)
@@ -146,15 +158,15 @@ class MeshFollower:
 
         msh, facets = collapse_mesh(**self.sizes, boxes=zone.boxes(), comm=comm)
         self.zone, self.checked = zone, step
-        self.meshes += 1
         return msh, facets
 
     def state(self):
-        return {"follow_top": self.zone.top, "follow_checked": self.checked, "follow_meshes": self.meshes,
-                "follow_remesh_s": self.remesh_s}
+        return {"follow_top": self.zone.top, "follow_checked": self.checked,
+                **{f"mesh.{k}": v for k, v in rows_to_arrays(self.rows).items()}}
 
     def restore(self, state):
-        """The zone of a checkpoint (a restart re-makes its mesh: gmsh makes the same mesh of the same fields)."""
+        """The zone and meshes of a checkpoint (a restart re-makes its mesh: gmsh makes the same mesh of the
+        same fields)."""
         self.zone = GrainZone(state["follow_top"], self.sizes, self.width)
-        self.checked, self.meshes = int(state["follow_checked"]), int(state["follow_meshes"]) - 1
-        self.remesh_s = float(state["follow_remesh_s"])
+        self.checked = int(state["follow_checked"])
+        self.rows = rows_from_arrays({k[5:]: v for k, v in state.items() if k.startswith("mesh.")})

@@ -32,15 +32,16 @@ def laws(a, geometry="axisymmetric"):
 
 def mesh_summary(runner):
     """The meshes of a run that follows the grains: how many, their mean size over the steps, the time to make them."""
-    if runner.follower is None:
+    follower = runner.follower
+    if follower is None:
         return {"follow_grains": False}
-    steps = [row[0] for row in runner.meshes] + [runner.stepper.step]
-    weights = np.maximum(np.diff(steps), 0)
-    dofs = np.array([row[3] for row in runner.meshes], dtype=float)
+    rows = follower.rows
+    weights = np.maximum(np.diff([row["step"] for row in rows] + [runner.stepper.step]), 0)
+    dofs = np.array([row["dofs"] for row in rows], dtype=float)
     mean = float((weights * dofs).sum() / weights.sum()) if weights.sum() else float(dofs[-1])
-    return {"follow_grains": True, "meshes": len(runner.meshes), "dofs_mean": mean,
-            "dofs_max": int(dofs.max()), "remesh_s": runner.follower.remesh_s,
-            "field_files": [fields_file(i) for i in range(len(runner.meshes))] if runner.case.output.xdmf else []}
+    return {"follow_grains": True, "meshes": len(rows), "dofs_mean": mean, "dofs_max": int(dofs.max()),
+            "remesh_s": follower.remesh_s,
+            "field_files": [fields_file(i) for i in range(len(rows))] if runner.case.output.xdmf else []}
 
 
 def fields_file(mesh_index):
@@ -61,7 +62,7 @@ class Report:
     def attach(self, runner):
         """Hook the XDMF writer and the profile snapshots to the run's frames (a new XDMF file for each
         mesh a run that follows the grains makes: fields.xdmf, then fields_mesh001.xdmf, ...)."""
-        self.mesh_index = 0 if runner.follower is None else runner.follower.meshes - 1
+        self.mesh_index = 0 if runner.follower is None else len(runner.follower.rows) - 1
         self.frame_mesh = []  # the mesh index of every frame
         self._open_fields(runner.problem, self.mesh_index)
         runner.on_mesh.append(self._open_fields)
@@ -89,9 +90,12 @@ class Report:
         self.mesh_index = index
 
     def write_history(self, runner):
-        rows = runner.rows
+        self._write_rows("diagnostics.csv", runner.rows)
+
+    def _write_rows(self, name, rows):
+        """A CSV of equal-keyed dicts, one line each (nothing without rows)."""
         if rows:
-            self.run_dir.write_csv("diagnostics.csv", {k: [row[k] for row in rows] for k in rows[0]})
+            self.run_dir.write_csv(name, {k: [row[k] for row in rows] for k in rows[0]})
 
     def finish(self, runner):
         case, run_dir = self.case, self.run_dir
@@ -110,9 +114,7 @@ class Report:
                 columns["thickness_psi"].append(smeared[i])
         run_dir.write_csv("profiles.csv", columns)
         if runner.follower is not None:
-            from fem_granular.scenes.collapse.scene import MESH_COLUMNS
-
-            run_dir.write_csv("meshes.csv", {k: list(v) for k, v in zip(MESH_COLUMNS, zip(*runner.meshes))})
+            self._write_rows("meshes.csv", runner.follower.rows)
 
         a = case.physics.aspect_ratio
         reference = laws(a, case.physics.geometry)

@@ -9,7 +9,6 @@ below ``time.arrest_energy`` E_p(0) (docs/collapse.md §3.10), or at ``t_end``.
 import logging
 import math
 import time
-from types import SimpleNamespace
 
 import numpy as np
 from mpi4py import MPI
@@ -23,9 +22,6 @@ from fem_granular.solve.stepping import LocalErrorControl, StepControl, Stepping
 
 log = logging.getLogger("fem_granular.collapse")
 
-MESH_COLUMNS = ("step", "t", "cells", "dofs", "seconds")
-"""meshes.csv (mesh.follow_grains): each mesh's first step and time, its size and the seconds it took to make."""
-
 
 class CollapseRun:
     """The time loop of one case and its history of diagnostics rows."""
@@ -36,7 +32,6 @@ class CollapseRun:
         t0 = time.perf_counter()
         self.follower = MeshFollower(case) if case.mesh.follow_grains else None
         self.on_mesh = []  # callbacks (problem, mesh index) after the mesh was re-made
-        self.meshes = []  # (step, t, cells, dofs, seconds) of every mesh made by the follower
         if self.follower is None:
             self.problem = CollapseProblem(case, comm)
         else:
@@ -47,7 +42,8 @@ class CollapseRun:
             else:
                 zone = follower.initial_zone()
             self.problem = CollapseProblem(case, comm, *follower.mesh(zone, comm, follower.checked))
-        self.solvers = [self.problem.solver]  # every mesh's, for their timings (a left mesh's: its timings only)
+            if not follower.rows:
+                follower.record(0, 0.0, self.problem, time.perf_counter() - t0)
         self.setup_s = time.perf_counter() - t0
         self.rows = []
         self.on_frame = on_frame
@@ -68,7 +64,6 @@ class CollapseRun:
         state.update(pb.interface.state())
         if self.follower is not None:
             state.update(self.follower.state())
-            state.update({f"mesh.{k}": np.array(v) for k, v in zip(MESH_COLUMNS, zip(*self.meshes))})
         return state
 
     def _restore(self, state):
@@ -78,9 +73,7 @@ class CollapseRun:
         self.t_stop, self.next_frame = state["t_stop"], state["next_frame"]
         d.volume0, d.Ep0, d.dissipated = state["volume0"], state["Ep0"], state["dissipated"]
         pb.interface.restore(state)
-        pb.update_static_friction()
-        if self.follower is not None:
-            self.meshes[:] = [tuple(row) for row in zip(*(state[f"mesh.{k}"].tolist() for k in MESH_COLUMNS))]
+        pb.update_static_friction()  # (the follower's part was read before the mesh was made)
 
     def _check(self, row, t):
         diag = self.case.diagnostics
@@ -145,27 +138,15 @@ class CollapseRun:
         new = CollapseProblem(self.case, self.comm, *self.follower.mesh(zone, self.comm, step))
         new.take_state(old)
         self.problem = new
-        self.solvers[-1] = SimpleNamespace(timings=dict(old.solver.timings))  # (the old mesh is let go)
-        self.solvers.append(new.solver)
-        self.stepper.rebind(new.solver, new.history)
-        if self.stepper.control.error is not None:
-            self.stepper.control.error.dofs = new.velocity_dofs()
+        self.stepper.rebind(new.solver, new.history, new.velocity_dofs())
         if self.checkpoint is not None:
             self.checkpoint.add_function("psi", new.psi)
-        seconds = time.perf_counter() - t0
-        self.follower.remesh_s += seconds
-        cells = self._record_mesh(step, t, seconds)
+        index = self.follower.record(step, t, new, time.perf_counter() - t0)
+        row = self.follower.rows[index]
         log.info("collapse: mesh %d made around the grains at t = %.4g (step %d): %d cells, %d dofs, %.2g s",
-                 self.follower.meshes - 1, t, step, cells, new.dofs, seconds)
+                 index, t, step, row["cells"], row["dofs"], row["seconds"])
         for callback in self.on_mesh:
-            callback(new, self.follower.meshes - 1)
-
-    def _record_mesh(self, step, t, seconds):
-        """A row of meshes.csv for the current mesh; returns its cells."""
-        pb = self.problem
-        cells = self.comm.allreduce(pb.mesh.topology.index_map(2).size_local)
-        self.meshes.append((step, t, cells, pb.dofs, seconds))
-        return cells
+            callback(new, index)
 
     def run(self):
         case, pb = self.case, self.problem
@@ -185,8 +166,6 @@ class CollapseRun:
             self.checkpoint.restore()
         else:
             pb.initial_state()
-            if self.follower is not None:
-                self._record_mesh(0, 0.0, self.setup_s)
             self.record(0, 0.0, 0.0, 0)
             if self.on_frame is not None:
                 self.on_frame(0.0)
